@@ -12,8 +12,8 @@ parameter::
 
 Every parameter has ``value`` (a float or a list of floats), ``unit`` and
 ``source``. ``check`` (schema files only) is one of ``positive``,
-``nonnegative``, ``fraction`` (0 <= v <= 1), ``open_fraction`` (0 < v < 1) or
-``any``.
+``nonnegative``, ``fraction`` (0 <= v <= 1), ``open_fraction`` (0 < v < 1),
+``poisson`` (-1 < v < 0.5) or ``any``.
 
 The packaged file of a set is its *schema*: a user file is checked against it.
 A user file names the schema it follows with ``meta.base``; every key must be
@@ -41,7 +41,7 @@ __all__ = [
     "parse_overrides",
 ]
 
-CHECKS = ("positive", "nonnegative", "fraction", "open_fraction", "any")
+CHECKS = ("positive", "nonnegative", "fraction", "open_fraction", "poisson", "any")
 
 
 class ParameterError(ValueError):
@@ -165,6 +165,7 @@ def _check_value(value: float | tuple[float, ...], check: str, origin: str, key:
             "nonnegative": v < 0,
             "fraction": not (0 <= v <= 1),
             "open_fraction": not (0 < v < 1),
+            "poisson": not (-1 < v < 0.5),
             "any": False,
         }[check]
         if bad:
@@ -173,6 +174,7 @@ def _check_value(value: float | tuple[float, ...], check: str, origin: str, key:
                 "nonnegative": ">= 0",
                 "fraction": "in [0, 1]",
                 "open_fraction": "in (0, 1)",
+                "poisson": "in (-1, 0.5) for an isotropic material",
             }[check]
             raise ParameterError(f"{origin}: parameter '{key}' = {v:g} is not allowed; it must be {allowed}")
 
