@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass
 from flexmbs.models.base import ModelError
 from flexmbs.models.parameters import ParameterSet
 
-__all__ = ["ArmOptions", "LinkGeometry", "link_geometry", "torque_n_m", "initial_angles_rad"]
+__all__ = ["ArmOptions", "LinkGeometry", "link_geometry", "torque_n_m", "initial_angles_rad", "gravity_vector", "rigid_arm_linear_modes"]
 
 
 @dataclass(frozen=True)
@@ -123,3 +123,55 @@ def gravity_vector(params: ParameterSet, options: ArmOptions) -> list[float]:
     """Gravity as a 3-vector in the global frame."""
     g = float(params["gravity_m_per_s2"]) if options.gravity == "in_plane" else 0.0
     return [0.0, -g, 0.0]
+
+
+def rigid_arm_linear_modes(params: ParameterSet, options: ArmOptions | None = None) -> dict[str, list[float]]:
+    """Small-oscillation modes of the rigid arm about its start pose (pendulum modes).
+
+    Lagrange equations of two uniform bars (centre of mass at L/2, planar inertia
+    m (L^2 + h^2)/12 about it) linearised about the start configuration, with
+    gravity stiffness and the joint viscous damping on the relative rates.
+    Exudyn's eigen-solver does not linearise gravity through constraint forces,
+    so this closed form is the reference for the pendulum modes.
+
+    Returns
+    -------
+    dict
+        ``freq_hz`` (damped natural frequencies), ``zeta`` and
+        ``decay_time_constant_s`` = 1/(zeta omega_n) for each oscillatory mode;
+        ``overdamped_time_constant_s`` = -1/lambda for real eigenvalues (an
+        overdamped mode, or the free joint rotation without gravity).
+    """
+    import numpy as np
+
+    opts = options or ArmOptions()
+    g1, g2 = link_geometry(params, 1, opts), link_geometry(params, 2, opts)
+    grav = float(params["gravity_m_per_s2"]) if opts.gravity == "in_plane" else 0.0
+    th1, th2 = initial_angles_rad(opts)
+    m1, m2, l1 = g1.mass_kg, g2.mass_kg, g1.length_m
+    a1, a2 = 0.5 * g1.length_m, 0.5 * g2.length_m
+    ic1 = m1 * (g1.length_m**2 + g1.thickness_in_plane_m**2) / 12.0
+    ic2 = m2 * (g2.length_m**2 + g2.thickness_in_plane_m**2) / 12.0
+    c2 = math.cos(th2)
+    m11 = ic1 + m1 * a1**2 + ic2 + m2 * (l1**2 + a2**2 + 2 * l1 * a2 * c2)
+    m12 = ic2 + m2 * (a2**2 + l1 * a2 * c2)
+    m22 = ic2 + m2 * a2**2
+    mass = np.array([[m11, m12], [m12, m22]])
+    s1, s12 = math.sin(th1), math.sin(th1 + th2)
+    k11 = -grav * ((m1 * a1 + m2 * l1) * s1 + m2 * a2 * s12)
+    k12 = -grav * m2 * a2 * s12
+    stiff = np.array([[k11, k12], [k12, k12]])
+    damp = float(params["joint_damping_n_m_s_per_rad"]) * np.eye(2)
+    a = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(mass, stiff), -np.linalg.solve(mass, damp)]])
+    lam_all = np.linalg.eigvals(a)
+    real = lam_all[np.abs(lam_all.imag) <= 1e-9].real
+    lam = lam_all[lam_all.imag > 1e-9]
+    lam = lam[np.argsort(np.abs(lam))]
+    wn = np.abs(lam)
+    zeta = -lam.real / wn
+    return {
+        "freq_hz": [float(v) for v in lam.imag / (2 * math.pi)],
+        "zeta": [float(v) for v in zeta],
+        "decay_time_constant_s": [float(v) for v in 1.0 / (zeta * wn)],
+        "overdamped_time_constant_s": [float(-1.0 / v) for v in sorted(real) if v < 0],
+    }

@@ -1,0 +1,138 @@
+"""Plots: each takes computed data, an optional ``ax``, and returns the figure.
+
+Plotting never computes (DESIGN.md convention 1-2): the spectra, metrics and
+sweeps come in finished. matplotlib is imported only when a function is
+called; figures are ``matplotlib.figure.Figure`` objects (no pyplot state, no
+``show()``), written by :func:`save_figure` as PNG and PDF.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+__all__ = [
+    "save_figure",
+    "plot_joint_angles",
+    "plot_tip_displacement",
+    "plot_spectrum",
+    "plot_parameter_sweep",
+]
+
+
+def _axes(ax=None, nrows: int = 1, ncols: int = 1, figsize=(7.0, 4.0)):
+    from matplotlib.figure import Figure
+
+    if ax is not None:
+        axes = ax if isinstance(ax, (list, tuple, np.ndarray)) else [ax]
+        return axes[0].figure, list(np.ravel(axes))
+    fig = Figure(figsize=figsize, layout="constrained")
+    axs = fig.subplots(nrows, ncols, squeeze=False)
+    return fig, list(axs.ravel())
+
+
+def save_figure(fig: Any, out_dir: str | Path, name: str, dpi: int = 130) -> list[Path]:
+    """Write ``name``.png and ``name``.pdf into ``out_dir``; return the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext in ("png", "pdf"):
+        tmp = out / f".{name}.tmp.{ext}"
+        fig.savefig(tmp, dpi=dpi, format=ext)
+        final = out / f"{name}.{ext}"
+        tmp.replace(final)
+        paths.append(final)
+    return paths
+
+
+def plot_joint_angles(results: dict[str, Any], t_off_s: float | None = None, ax=None):
+    """Joint angles of several results (seed 001 Figure 3).
+
+    Parameters
+    ----------
+    results
+        ``{label: Result}`` with ``time_s`` and ``joint_angles_rad`` signals.
+    t_off_s
+        Torque cut-off, drawn as a vertical line.
+    ax
+        Two axes (joint 1, joint 2) or None.
+    """
+    fig, axs = _axes(ax, 2, 1, figsize=(7.5, 5.5))
+    styles = ["-", "--", ":", "-."]
+    for j, a in enumerate(axs[:2]):
+        for k, (label, res) in enumerate(results.items()):
+            a.plot(res.signals["time_s"], np.degrees(res.signals["joint_angles_rad"][:, j]), styles[k % 4], lw=1.2, label=label)
+        if t_off_s is not None:
+            a.axvline(t_off_s, color="0.5", lw=0.8, ls=":")
+        a.set_ylabel(f"theta{j + 1} [deg]")
+        a.grid(alpha=0.3)
+    axs[0].legend(loc="best", fontsize=8)
+    axs[-1].set_xlabel("time [s]")
+    axs[0].set_title("Joint angles, rigid vs flexible")
+    return fig
+
+
+def plot_tip_displacement(time_s: np.ndarray, u_m: np.ndarray, window_s: tuple[float, float] | None = None,
+                          t_off_s: float | None = None, ax=None, label: str = "|u| = |x_f - x_r|"):
+    """Elastic tip displacement magnitude over time (with the metric window shaded)."""
+    fig, axs = _axes(ax)
+    a = axs[0]
+    mag = np.linalg.norm(np.atleast_2d(u_m.T).T, axis=1) if np.ndim(u_m) > 1 else np.abs(u_m)
+    a.plot(time_s, mag * 1e3, lw=0.9, label=label)
+    if window_s:
+        a.axvspan(*window_s, color="tab:orange", alpha=0.15, label="metric window")
+    if t_off_s is not None:
+        a.axvline(t_off_s, color="0.5", lw=0.8, ls=":", label="t_off")
+    a.set_xlabel("time [s]")
+    a.set_ylabel("tip displacement [mm]")
+    a.grid(alpha=0.3)
+    a.legend(fontsize=8)
+    return fig
+
+
+def plot_spectrum(spectra: dict[str, tuple[np.ndarray, np.ndarray]], peaks_hz: dict[str, Sequence[float]] | None = None,
+                  ax=None, f_max_hz: float | None = None, logy: bool = True):
+    """Amplitude spectra (seed 001 Table 2), peaks marked.
+
+    Parameters
+    ----------
+    spectra
+        ``{label: (freq_hz, amplitude_m)}``.
+    peaks_hz
+        ``{label: [f, ...]}`` to mark.
+    """
+    fig, axs = _axes(ax)
+    a = axs[0]
+    for label, (f, amp) in spectra.items():
+        line = a.semilogy(f, amp * 1e3, lw=1.0, label=label)[0] if logy else a.plot(f, amp * 1e3, lw=1.0, label=label)[0]
+        for fp in (peaks_hz or {}).get(label, []):
+            i = int(np.argmin(np.abs(f - fp)))
+            a.plot([f[i]], [amp[i] * 1e3], "o", color=line.get_color(), ms=4)
+            a.annotate(f"{fp:.1f}", (f[i], amp[i] * 1e3), textcoords="offset points", xytext=(3, 4), fontsize=7)
+    if f_max_hz:
+        a.set_xlim(0, f_max_hz)
+    a.set_xlabel("frequency [Hz]")
+    a.set_ylabel("amplitude [mm]")
+    a.grid(alpha=0.3, which="both")
+    a.legend(fontsize=8)
+    return fig
+
+
+def plot_parameter_sweep(x: np.ndarray, ys: dict[str, np.ndarray], xlabel: str, ylabel: str, ax=None,
+                         title: str = "", mark_x: float | None = None):
+    """One quantity (or several) over a swept parameter (seed 001 Figure 4)."""
+    fig, axs = _axes(ax)
+    a = axs[0]
+    for label, y in ys.items():
+        a.plot(x, y, "o-", ms=4, label=label)
+    if mark_x is not None:
+        a.axvline(mark_x, color="0.5", lw=0.8, ls=":")
+    a.set_xlabel(xlabel)
+    a.set_ylabel(ylabel)
+    if title:
+        a.set_title(title)
+    a.grid(alpha=0.3)
+    a.legend(fontsize=8)
+    return fig

@@ -1,0 +1,374 @@
+"""The two-link arm with flexible links: FFRF reduced-order bodies (CMS) from netgen meshes.
+
+Each link is an ``ObjectFFRFreducedOrder`` (added with
+``ObjectFFRFreducedOrderInterface(fem).AddObjectFFRFreducedOrder``) whose mode
+basis comes from :mod:`flexmbs.models.fe`: by default 1 clamped-free in-plane
+bending mode per link (seed 001), optionally a Hurty-Craig-Bampton basis. Every
+mode is zero on the proximal face, so each link's floating frame *is* its
+proximal joint frame (body x along the link axis, y in plane, z = joint axis).
+
+Layout (``ArmOptions``): the arm moves in the x-y plane. Link 1's frame is at the
+origin, rotated by theta1 about z; link 2's frame sits at the centre of link 1's
+distal face, rotated by theta1 + theta2 (``initial_angles_rad``; "hanging" is
+link 1 along -y). Joint 1 (ground-link 1) and joint 2 (link 1 distal face -
+link 2 proximal face) are revolute about z (``ObjectJointRevoluteZ``; the
+out-of-plane rotations and translations are constrained) at the centres of the
+end faces, on ``MarkerSuperElementRigid`` markers built from the named faces'
+nodes and area weights. ``lock_joints=True`` replaces them by fully fixed
+joints (``ObjectJointGeneric``) for locked-joint eigenfrequencies.
+
+Loads: gravity (``gravity_vector``) on both links; at each joint an
+``ObjectConnectorTorsionalSpringDamper`` with stiffness 0, viscous damping
+``joint_damping_n_m_s_per_rad`` on the relative joint rate and the joint torque
+``torque_n_m(params, joint, t)`` (positive counter-clockwise about +z on the
+outboard link, the reaction on the inboard link / ground; zero after
+``torque_off_time_s``), evaluated in C++ as an Exudyn symbolic user function.
+
+Structural damping is per mode: the reduced damping matrix
+``D = M Phi diag(2 zeta_k omega_k) Phi^T M`` is built from the eigen-decomposition
+(Phi mass-normalised) of the link's reduced (K, M) with the proximal face
+clamped, and ``zeta_k`` = ``modal_damping_ratios[k]`` in frequency order, the last
+value repeated for further modes (seed 001 lists three ratios for three system
+peaks; mapping them to each link's modes is our choice, REFERENCE.md). For a
+clamped-free basis this is exactly diagonal modal damping; for a
+Craig-Bampton basis it damps the reduced link's own modes, not its raw
+(static/fixed-interface) coordinates.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from flexmbs.models.arm_common import ArmOptions, gravity_vector, initial_angles_rad, link_geometry
+from flexmbs.models.base import Model, ModelError
+from flexmbs.models.fe import INTERFACES, LinkFE, bar_spec_from_geometry, build_link_fe
+from flexmbs.models.parameters import ParameterSet
+
+__all__ = ["build_arm_flexible", "arm_eigenfrequencies_hz", "modal_damping_matrix", "link_modes"]
+
+#: Frequencies below this (Hz) count as rigid-body / zero modes in :func:`arm_eigenfrequencies_hz`.
+ZERO_FREQUENCY_HZ = 1.0e-3
+
+
+def link_modes(
+    params: ParameterSet,
+    link: int,
+    options: ArmOptions | None = None,
+    n_modes: int = 1,
+    interface: str = "clamped_free",
+    mesh_size_m: float = 0.010,
+    keep: str = "in_plane",
+) -> LinkFE:
+    """The meshed link ``link`` (1 or 2) with its retained modes (cached, :func:`~flexmbs.models.fe.build_link_fe`)."""
+    geom = link_geometry(params, link, options)
+    return build_link_fe(bar_spec_from_geometry(geom, mesh_size_m), interface=interface, n_modes=n_modes, keep=keep)
+
+
+def modal_damping_matrix(
+    mass: np.ndarray, stiffness: np.ndarray, ratios: tuple[float, ...] | list[float] | float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-mode damping matrix of a reduced body.
+
+    Parameters
+    ----------
+    mass, stiffness
+        Reduced (n, n) matrices, positive definite.
+    ratios
+        Modal damping ratios in frequency order; a mode beyond the list takes the last value.
+
+    Returns
+    -------
+    damping, frequencies_hz, zeta
+        ``D = M Phi diag(2 zeta_k omega_k) Phi^T M`` (Phi^T M Phi = I), the
+        modal frequencies (Hz) and the ratio given to each.
+    """
+    from scipy.linalg import eigh
+
+    r = np.atleast_1d(np.asarray(ratios, dtype=float))
+    if r.size == 0 or np.any(r < 0):
+        raise ModelError(f"modal damping ratios {ratios!r}: need at least one value >= 0")
+    w2, phi = eigh(stiffness, mass)
+    omega = np.sqrt(np.abs(w2))
+    zeta = np.array([r[min(k, r.size - 1)] for k in range(omega.size)])
+    mphi = mass @ phi
+    damping = mphi @ np.diag(2.0 * zeta * omega) @ mphi.T
+    return 0.5 * (damping + damping.T), omega / (2.0 * math.pi), zeta
+
+
+def _torque_function(params: ParameterSet, joint: int):
+    """springTorqueUserFunction of joint ``joint``: returns the connector's torque law.
+
+    Exudyn's torsional connector applies *minus* its torque to marker 1 (like a
+    spring k*phi), so the law is ``damping * omega - tau(t)`` for a drive torque
+    tau(t) acting counter-clockwise on marker 1 (the outboard link).
+    """
+    import exudyn as exu
+
+    esym = exu.symbolic
+    amp = float(params[f"torque{joint}_amplitude_n_m"])
+    omega = float(params["torque_omega_rad_s"])
+    t_off = float(params["torque_off_time_s"])
+
+    def springTorqueUserFunction(mbs, t, itemNumber, rotation, angularVelocity, stiffness, damping, offset):
+        zero = esym.Real(0.0)  # IfThenElse takes symbolic reals only
+        drive = esym.IfThenElse(t <= t_off, amp * esym.sin(omega * t), zero)
+        return damping * angularVelocity - esym.IfThenElse(t < 0.0, zero, drive)
+
+    return springTorqueUserFunction
+
+
+def build_arm_flexible(
+    params: ParameterSet,
+    options: ArmOptions | None = None,
+    n_modes: int = 1,
+    interface: str = "clamped_free",
+    mesh_size_m: float = 0.010,
+    lock_joints: bool = False,
+    *,
+    proximal_marker: str = "node",
+    distal_marker_exponential_map: int = 2,
+) -> Model:
+    """Build the flexible (FFRF reduced-order) two-link arm; assembled, not solved.
+
+    Parameters
+    ----------
+    params
+        An ``arm_ti6al4v``-schema parameter set.
+    options
+        :class:`ArmOptions` (in-plane side, gravity, start pose).
+    n_modes
+        In-plane bending eigenmodes per link (>= 1). ``"craig_bampton"`` adds the
+        2 in-plane static modes of the distal face to them.
+    interface
+        ``"clamped_free"`` (default) or ``"craig_bampton"`` (:mod:`flexmbs.models.fe`).
+    mesh_size_m
+        netgen ``maxh`` of the second-order tetrahedral mesh (10 mm: first
+        frequencies within about 0.3 % of a 5 mm mesh).
+    lock_joints
+        Weld both joints (eigenfrequency studies).
+    proximal_marker
+        ``"node"`` (default): the proximal joint frame is the floating frame's
+        node (``MarkerNodeRigid``), exact because every mode vanishes on the
+        proximal face, and about 3x cheaper per joint than ``"face"``, the
+        ``MarkerSuperElementRigid`` on the proximal face's nodes (kept for the
+        equivalence test).
+    distal_marker_exponential_map
+        ``rotationsExponentialMap`` of the distal-face markers (Exudyn: 2 is the
+        exact map, 0 linearised rotations).
+
+    Returns
+    -------
+    Model
+        ``kind = "arm_ffrf"``; sensors ``joint1_rotation``, ``joint2_rotation``
+        (connector relative rotations), ``tip_position``, ``link1_modal``,
+        ``link2_modal`` (modal coordinates); ``read_outputs`` gives
+        ``time_s``, ``joint_angles_rad``, ``tip_position_m``, ``link_deflection_m``.
+    """
+    import exudyn as exu
+    import exudyn.itemInterface as eii
+    from exudyn.FEM import ObjectFFRFreducedOrderInterface
+    from exudyn.advancedUtilities import CreateSymbolicUserFunction
+    from exudyn.rigidBodyUtilities import RotationMatrixZ
+
+    opts = options or ArmOptions()
+    if interface not in INTERFACES:
+        raise ModelError(f"interface '{interface}' is not allowed; allowed: {', '.join(INTERFACES)}")
+    if not isinstance(n_modes, int) or isinstance(n_modes, bool) or n_modes < 1:
+        raise ModelError(f"n_modes = {n_modes!r}; must be an integer >= 1")
+    if not (isinstance(mesh_size_m, (int, float)) and mesh_size_m > 0):
+        raise ModelError(f"mesh_size_m = {mesh_size_m!r}; must be > 0")
+
+    theta0 = initial_angles_rad(opts)
+    gravity = gravity_vector(params, opts)
+    ratios = params["modal_damping_ratios"]
+    joint_damping = float(params["joint_damping_n_m_s_per_rad"])
+
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    ground = mbs.AddObject(eii.ObjectGround(referencePosition=[0.0, 0.0, 0.0]))
+
+    links: list[LinkFE] = []
+    bodies: list[dict] = []
+    damping_info: list[dict[str, list[float]]] = []
+    position = np.zeros(3)
+    angle = 0.0
+    for i in (1, 2):
+        lfe = link_modes(params, i, opts, n_modes=n_modes, interface=interface, mesh_size_m=mesh_size_m)
+        links.append(lfe)
+        angle += theta0[i - 1]
+        rot = RotationMatrixZ(angle)
+        cms = ObjectFFRFreducedOrderInterface(lfe.fem, rigidBodyNodeType=exu.NodeType.RotationRxyz)
+        body = cms.AddObjectFFRFreducedOrder(
+            mbs,
+            positionRef=list(position),
+            rotationMatrixRef=rot,
+            gravity=gravity,
+            color=[0.2, 0.5, 0.9, 1.0] if i == 1 else [0.9, 0.5, 0.2, 1.0],
+            name=f"link{i}",
+        )
+        damp, freq_hz, zeta = modal_damping_matrix(cms.massMatrixReduced, cms.stiffnessMatrixReduced, ratios)
+        dmc = exu.MatrixContainer()
+        dmc.SetWithDenseMatrix(damp, useDenseMatrix=True)
+        mbs.SetObjectParameter(body["oFFRFreducedOrder"], "dampingMatrixReduced", dmc)
+        damping_info.append({"frequencies_hz": freq_hz.tolist(), "zeta": zeta.tolist()})
+        body["cms"] = cms
+        bodies.append(body)
+        position = position + rot @ np.array([lfe.spec.length_m, 0.0, 0.0])
+
+    if proximal_marker not in ("node", "face"):
+        raise ModelError(f"proximal_marker = '{proximal_marker}'; allowed: node, face")
+
+    def face_marker(k: int, face: str, rotation=None):
+        lfe = links[k]
+        if face == "proximal" and proximal_marker == "node":
+            return mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=bodies[k]["nRigidBody"]))
+        nodes, weights = (lfe.proximal_nodes, lfe.proximal_weights) if face == "proximal" else (lfe.distal_nodes, lfe.distal_weights)
+        kwargs = {}
+        if rotation is not None:
+            kwargs["localHT"] = exu.HT(rotation=rotation, translation=[0.0, 0.0, 0.0])
+        return mbs.AddMarker(
+            eii.MarkerSuperElementRigid(
+                bodyNumber=bodies[k]["oFFRFreducedOrder"],
+                meshNodeNumbers=np.asarray(nodes),
+                weightingFactors=np.asarray(weights),
+                rotationsExponentialMap=distal_marker_exponential_map if face == "distal" else 2,
+                **kwargs,
+            )
+        )
+
+    # Marker frames of each joint coincide in the start pose, so connector rotations start at 0.
+    m_ground = mbs.AddMarker(
+        eii.MarkerBodyRigid(bodyNumber=ground, localHT=exu.HT(rotation=RotationMatrixZ(theta0[0]), translation=[0.0, 0.0, 0.0]))
+    )
+    m1_prox = face_marker(0, "proximal")
+    m1_dist = face_marker(0, "distal", RotationMatrixZ(theta0[1]))
+    m2_prox = face_marker(1, "proximal")
+    m2_dist = face_marker(1, "distal")
+    joint_markers = [(m_ground, m1_prox), (m1_dist, m2_prox)]
+
+    joints = []
+    torque_connectors = []
+    symbolic = []
+    for j, (ma, mb) in enumerate(joint_markers, start=1):
+        if lock_joints:
+            joints.append(mbs.AddObject(eii.ObjectJointGeneric(markerNumbers=[ma, mb], constrainedAxes=[1, 1, 1, 1, 1, 1])))
+        else:
+            joints.append(mbs.AddObject(eii.ObjectJointRevoluteZ(markerNumbers=[ma, mb])))
+        turns = mbs.AddNode(eii.NodeGenericData(numberOfDataCoordinates=1, initialCoordinates=[0.0]))
+        conn = mbs.AddObject(
+            eii.ObjectConnectorTorsionalSpringDamper(
+                markerNumbers=[ma, mb], nodeNumber=turns, stiffness=0.0, damping=joint_damping
+            )
+        )
+        sf = CreateSymbolicUserFunction(mbs, _torque_function(params, j), "springTorqueUserFunction", conn)
+        mbs.SetObjectParameter(conn, "springTorqueUserFunction", sf)
+        symbolic.append(sf)  # the expression tree must outlive the model
+        torque_connectors.append(conn)
+
+    ovt = exu.OutputVariableType
+    sensors = {
+        "joint1_rotation": mbs.AddSensor(eii.SensorObject(objectNumber=torque_connectors[0], outputVariableType=ovt.Rotation, storeInternal=True)),
+        "joint2_rotation": mbs.AddSensor(eii.SensorObject(objectNumber=torque_connectors[1], outputVariableType=ovt.Rotation, storeInternal=True)),
+        "tip_position": mbs.AddSensor(eii.SensorMarker(markerNumber=m2_dist, outputVariableType=ovt.Position, storeInternal=True)),
+        "link1_modal": mbs.AddSensor(eii.SensorNode(nodeNumber=bodies[0]["nGenericODE2"], outputVariableType=ovt.Coordinates, storeInternal=True)),
+        "link2_modal": mbs.AddSensor(eii.SensorNode(nodeNumber=bodies[1]["nGenericODE2"], outputVariableType=ovt.Coordinates, storeInternal=True)),
+    }
+    mbs.Assemble()
+
+    # transverse (local y) deflection of each distal face centre per modal coordinate
+    deflection_rows = [lfe.face_displacement_matrix("distal")[1] for lfe in links]
+
+    def read_outputs(model: Model) -> dict[str, np.ndarray]:
+        d1 = model.sensor_data("joint1_rotation")
+        d2 = model.sensor_data("joint2_rotation")
+        tip = model.sensor_data("tip_position")
+        q1 = model.sensor_data("link1_modal")[:, 1:]
+        q2 = model.sensor_data("link2_modal")[:, 1:]
+        return {
+            "time_s": d1[:, 0].copy(),
+            "joint_angles_rad": np.column_stack([theta0[0] + d1[:, 1], theta0[1] + d2[:, 1]]),
+            "tip_position_m": tip[:, 1:3].copy(),
+            "link_deflection_m": np.column_stack([q1 @ deflection_rows[0], q2 @ deflection_rows[1]]),
+        }
+
+    info: dict[str, Any] = {
+        "n_ode2_coordinates": int(mbs.systemData.ODE2Size()),
+        "n_algebraic_coordinates": int(mbs.systemData.AEsize()),
+        "interface": interface,
+        "n_modes": n_modes,
+        "mesh_size_m": float(mesh_size_m),
+        "rigid_body_node": "RotationRxyz",
+    }
+    for i, (lfe, dinfo) in enumerate(zip(links, damping_info), start=1):
+        info[f"link{i}"] = {
+            "mesh_nodes": lfe.n_nodes,
+            "mode_kinds": list(lfe.mode_kinds),
+            "mode_frequencies_hz": [float(f) for f in dinfo["frequencies_hz"]],
+            "modal_damping_ratios": dinfo["zeta"],
+            "fixed_interface_frequencies_hz": [None if not np.isfinite(f) else float(f) for f in lfe.column_frequencies_hz],
+            "interface_nodes": {"proximal": int(lfe.proximal_nodes.size), "distal": int(lfe.distal_nodes.size)},
+            "cache": dict(lfe.cache_info),
+        }
+    handles = {
+        "ground": ground,
+        "bodies": [b["oFFRFreducedOrder"] for b in bodies],
+        "rigid_nodes": [b["nRigidBody"] for b in bodies],
+        "modal_nodes": [b["nGenericODE2"] for b in bodies],
+        "markers": {"ground": m_ground, "link1_proximal": m1_prox, "link1_distal": m1_dist, "link2_proximal": m2_prox, "link2_distal": m2_dist},
+        "joints": joints,
+        "torque_connectors": torque_connectors,
+        "symbolic_functions": symbolic,
+        "cms": [b["cms"] for b in bodies],
+        "link_fe": links,
+    }
+    return Model(
+        kind="arm_ffrf",
+        params=params,
+        options={**opts.to_dict(), "n_modes": n_modes, "interface": interface, "mesh_size_m": float(mesh_size_m), "lock_joints": bool(lock_joints)},
+        system_container=sc,
+        mbs=mbs,
+        sensors=sensors,
+        handles=handles,
+        read_outputs=read_outputs,
+        info=info,
+    )
+
+
+def arm_eigenfrequencies_hz(
+    params: ParameterSet,
+    options: ArmOptions | None = None,
+    n_modes: int = 1,
+    interface: str = "clamped_free",
+    joints: str = "free",
+    n_values: int = 6,
+    mesh_size_m: float = 0.010,
+) -> np.ndarray:
+    """Undamped eigenfrequencies (Hz) of the flexible arm, linearised at the start pose.
+
+    Uses ``mbs.ComputeODE2Eigenvalues(convert2Frequencies=True)`` with the joint
+    constraints projected out (dense SVD null space of the constraint Jacobian,
+    ``ignoreAlgebraicEquations=False``). Frequencies below
+    :data:`ZERO_FREQUENCY_HZ` are rigid-body/zero modes and are dropped; the
+    first ``n_values`` of the rest are returned (fewer if the system has fewer).
+
+    Notes
+    -----
+    Exudyn does not linearise gravity through the constraint forces and the
+    torque connectors have no stiffness, so with ``joints="free"`` the pendulum
+    modes come out as (near) zero and are filtered; what remains are the
+    elastic modes of the chain with free (pinned) joints. ``joints="locked"``
+    welds both joints (a cantilevered two-link beam).
+    """
+    if joints not in ("free", "locked"):
+        raise ModelError(f"joints = '{joints}'; allowed: free, locked")
+    if not isinstance(n_values, int) or n_values < 1:
+        raise ModelError(f"n_values = {n_values!r}; must be an integer >= 1")
+    model = build_arm_flexible(params, options, n_modes=n_modes, interface=interface, mesh_size_m=mesh_size_m, lock_joints=joints == "locked")
+    freq, _ = model.mbs.ComputeODE2Eigenvalues(
+        convert2Frequencies=True, useAbsoluteValues=True, ignoreAlgebraicEquations=False, useSparseSolver=False
+    )
+    freq = np.sort(np.asarray(freq, dtype=float))
+    return freq[freq > ZERO_FREQUENCY_HZ][:n_values]
