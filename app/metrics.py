@@ -945,7 +945,8 @@ def main_lobe_half_width_hz(window_length_s: float, window: str = "hann") -> flo
         raise MetricError(f"window_length_s must be positive, got {window_length_s}")
     key = window.lower()
     if key not in _MAIN_LOBE_HALF_WIDTH_BINS:
-        raise MetricError(f"main-lobe width of window '{window}' unknown; valid: {', '.join(_MAIN_LOBE_HALF_WIDTH_BINS)}")
+        valid = ", ".join(_MAIN_LOBE_HALF_WIDTH_BINS)
+        raise MetricError(f"main-lobe width of window '{window}' unknown; valid: {valid}")
     return _MAIN_LOBE_HALF_WIDTH_BINS[key] / length
 
 

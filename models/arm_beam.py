@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexmbs.models.arm_common import ArmOptions, LinkGeometry, gravity_vector, initial_angles_rad, link_geometry
-from flexmbs.models.arm_rigid import joint_torque_user_function
+from flexmbs.models.arm_rigid import USER_FUNCTIONS, joint_torque_user_function
 from flexmbs.models.base import Model, ModelError
 from flexmbs.models.parameters import ParameterSet
 
@@ -157,6 +157,7 @@ def build_arm_beam2d(
     options: ArmOptions | None = None,
     n_elements_per_link: int = 8,
     structural_damping: str = "modal_equivalent",
+    user_functions: str = "symbolic",
 ) -> Model:
     """Build the two-link arm from geometrically exact 2D beam elements.
 
@@ -171,6 +172,9 @@ def build_arm_beam2d(
     structural_damping
         ``"modal_equivalent"`` (stiffness-proportional, each link's first clamped-free
         mode gets ``modal_damping_ratios[0]``) or ``"none"``.
+    user_functions
+        ``"symbolic"`` (default) or ``"python"`` joint law, as in
+        :func:`flexmbs.models.arm_rigid.build_arm_rigid`.
 
     Returns
     -------
@@ -192,6 +196,8 @@ def build_arm_beam2d(
     import exudyn.itemInterface as eii
 
     _check_n_elements(n_elements_per_link)
+    if user_functions not in USER_FUNCTIONS:
+        raise ModelError(f"user_functions='{user_functions}' is not allowed; allowed: {', '.join(USER_FUNCTIONS)}")
     opts = options or ArmOptions()
     geoms = (link_geometry(params, 1, opts), link_geometry(params, 2, opts))
     sections = tuple(beam_section(params, g, structural_damping) for g in geoms)
@@ -232,14 +238,14 @@ def build_arm_beam2d(
         "link2_elements": list(elements2),
     }
     for j, ((p0, p1), (r0, r1)) in enumerate(zip(pins, rotation_pairs), start=1):
-        user_function = joint_torque_user_function(params, j)
+        user_function = joint_torque_user_function(params, j, user_functions, mbs)
         handles[f"joint{j}"] = mbs.AddObject(eii.ObjectJointRevolute2D(markerNumbers=[p0, p1]))
         handles[f"joint{j}_actuator"] = mbs.AddObject(
             eii.ObjectConnectorCoordinateSpringDamper(
                 markerNumbers=[r0, r1], stiffness=0.0, damping=damping, springForceUserFunction=user_function
             )
         )
-        handles[f"joint{j}_user_function"] = user_function  # keep the Python callable alive
+        handles[f"joint{j}_user_function"] = user_function  # keep it alive (symbolic: its expression tree)
 
     ovt = exu.OutputVariableType
     sensors: dict[str, int] = {}
@@ -266,7 +272,12 @@ def build_arm_beam2d(
     return Model(
         kind="arm_beam2d",
         params=params,
-        options={**opts.to_dict(), "n_elements_per_link": int(n_elements_per_link), "structural_damping": structural_damping},
+        options={
+            **opts.to_dict(),
+            "n_elements_per_link": int(n_elements_per_link),
+            "structural_damping": structural_damping,
+            "user_functions": user_functions,
+        },
         system_container=sc,
         mbs=mbs,
         sensors=sensors,

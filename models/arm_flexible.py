@@ -49,6 +49,9 @@ from flexmbs.models.parameters import ParameterSet
 
 __all__ = ["build_arm_flexible", "arm_eigenfrequencies_hz", "modal_damping_matrix", "link_modes"]
 
+#: Ways of writing joints and drives (see :func:`build_arm_flexible`).
+FORMULATIONS = ("fast", "reference")
+
 #: Frequencies below this (Hz) count as rigid-body / zero modes in :func:`arm_eigenfrequencies_hz`.
 ZERO_FREQUENCY_HZ = 1.0e-3
 
@@ -120,6 +123,22 @@ def _torque_function(params: ParameterSet, joint: int):
     return springTorqueUserFunction
 
 
+def _drive_function(params: ParameterSet, scale: float):
+    """loadUserFunction of one drive coordinate: ``scale * sin(omega t)`` for 0 <= t <= t_off, else 0."""
+    import exudyn as exu
+
+    esym = exu.symbolic
+    omega = float(params["torque_omega_rad_s"])
+    t_off = float(params["torque_off_time_s"])
+
+    def loadUserFunction(mbs, t, load):
+        zero = esym.Real(0.0)  # IfThenElse takes symbolic reals only
+        drive = esym.IfThenElse(t <= t_off, scale * esym.sin(omega * t), zero)
+        return esym.IfThenElse(t < 0.0, zero, drive)
+
+    return loadUserFunction
+
+
 def build_arm_flexible(
     params: ParameterSet,
     options: ArmOptions | None = None,
@@ -128,8 +147,7 @@ def build_arm_flexible(
     mesh_size_m: float = 0.010,
     lock_joints: bool = False,
     *,
-    proximal_marker: str = "node",
-    distal_marker_exponential_map: int = 2,
+    formulation: str = "fast",
 ) -> Model:
     """Build the flexible (FFRF reduced-order) two-link arm; assembled, not solved.
 
@@ -146,26 +164,40 @@ def build_arm_flexible(
         ``"clamped_free"`` (default) or ``"craig_bampton"`` (:mod:`flexmbs.models.fe`).
     mesh_size_m
         netgen ``maxh`` of the second-order tetrahedral mesh (10 mm: first
-        frequencies within about 0.3 % of a 5 mm mesh).
+        frequencies within 0.3 % of a 5 mm mesh).
     lock_joints
-        Weld both joints (eigenfrequency studies).
-    proximal_marker
-        ``"node"`` (default): the proximal joint frame is the floating frame's
-        node (``MarkerNodeRigid``), exact because every mode vanishes on the
-        proximal face, and about 3x cheaper per joint than ``"face"``, the
-        ``MarkerSuperElementRigid`` on the proximal face's nodes (kept for the
-        equivalence test).
-    distal_marker_exponential_map
-        ``rotationsExponentialMap`` of the distal-face markers (Exudyn: 2 is the
-        exact map, 0 linearised rotations).
+        Weld both joints (eigenfrequency studies); joint 2 is then a fully
+        fixed ``ObjectJointGeneric`` on the face markers in either formulation.
+    formulation
+        How joints and drives are written; both give the same motion (the test
+        suite checks it), ``"fast"`` is about 3x cheaper:
+
+        ``"reference"``
+            Textbook Exudyn: ``MarkerSuperElementRigid`` on all four end faces,
+            ``ObjectJointRevoluteZ`` at both joints and an
+            ``ObjectConnectorTorsionalSpringDamper`` (stiffness 0, damping c,
+            symbolic torque user function) per joint.
+        ``"fast"`` (default)
+            Exact for in-plane mode bases, where no face rotates out of plane:
+            the proximal frames are the floating-frame nodes (every mode vanishes
+            on the proximal face); joint 2 holds link 1's distal-face centre
+            (``MarkerSuperElementPosition``) and link 2's origin together in x, y
+            and keeps link 2 in plane against ground (z, rotations about x, y);
+            the joint rates are linear in the coordinates,
+            ``w1 = dpsi1``, ``w2 = dpsi2 - dpsi1 - r . dq1`` (psi: the Rxyz angle about z
+            of each floating frame, r: rotation of link 1's distal face per modal
+            coordinate, :meth:`~flexmbs.models.fe.LinkFE.face_rotation_matrix`), so
+            the joint damping is one constant damping matrix
+            ``c (g1 g1^T + g2 g2^T)`` (``ObjectGenericODE2`` with zero mass) and the
+            torques are ``LoadCoordinate``s ``tau_j(t) g_j`` with symbolic user
+            functions. ``MarkerSuperElementRigid`` cost about 6 us plus 0.6 us per
+            interface node per evaluation and dominated the reference run time.
 
     Returns
     -------
     Model
-        ``kind = "arm_ffrf"``; sensors ``joint1_rotation``, ``joint2_rotation``
-        (connector relative rotations), ``tip_position``, ``link1_modal``,
-        ``link2_modal`` (modal coordinates); ``read_outputs`` gives
-        ``time_s``, ``joint_angles_rad``, ``tip_position_m``, ``link_deflection_m``.
+        ``kind = "arm_ffrf"``; ``read_outputs`` gives ``time_s``,
+        ``joint_angles_rad``, ``tip_position_m``, ``link_deflection_m``.
     """
     import exudyn as exu
     import exudyn.itemInterface as eii
@@ -180,6 +212,9 @@ def build_arm_flexible(
         raise ModelError(f"n_modes = {n_modes!r}; must be an integer >= 1")
     if not (isinstance(mesh_size_m, (int, float)) and mesh_size_m > 0):
         raise ModelError(f"mesh_size_m = {mesh_size_m!r}; must be > 0")
+    if formulation not in FORMULATIONS:
+        raise ModelError(f"formulation '{formulation}' is not allowed; allowed: {', '.join(FORMULATIONS)}")
+    fast = formulation == "fast"
 
     theta0 = initial_angles_rad(opts)
     gravity = gravity_vector(params, opts)
@@ -218,78 +253,141 @@ def build_arm_flexible(
         bodies.append(body)
         position = position + rot @ np.array([lfe.spec.length_m, 0.0, 0.0])
 
-    if proximal_marker not in ("node", "face"):
-        raise ModelError(f"proximal_marker = '{proximal_marker}'; allowed: node, face")
-
     def face_marker(k: int, face: str, rotation=None):
         lfe = links[k]
-        if face == "proximal" and proximal_marker == "node":
-            return mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=bodies[k]["nRigidBody"]))
         nodes, weights = (lfe.proximal_nodes, lfe.proximal_weights) if face == "proximal" else (lfe.distal_nodes, lfe.distal_weights)
-        kwargs = {}
-        if rotation is not None:
-            kwargs["localHT"] = exu.HT(rotation=rotation, translation=[0.0, 0.0, 0.0])
+        kwargs = {} if rotation is None else {"localHT": exu.HT(rotation=rotation, translation=[0.0, 0.0, 0.0])}
         return mbs.AddMarker(
             eii.MarkerSuperElementRigid(
                 bodyNumber=bodies[k]["oFFRFreducedOrder"],
                 meshNodeNumbers=np.asarray(nodes),
                 weightingFactors=np.asarray(weights),
-                rotationsExponentialMap=distal_marker_exponential_map if face == "distal" else 2,
                 **kwargs,
             )
         )
 
-    # Marker frames of each joint coincide in the start pose, so connector rotations start at 0.
+    def face_point_marker(k: int):
+        lfe = links[k]
+        return mbs.AddMarker(
+            eii.MarkerSuperElementPosition(
+                bodyNumber=bodies[k]["oFFRFreducedOrder"],
+                meshNodeNumbers=np.asarray(lfe.distal_nodes),
+                weightingFactors=np.asarray(lfe.distal_weights),
+            )
+        )
+
+    # Marker frames of each joint coincide in the start pose, so joint rotations start at 0.
     m_ground = mbs.AddMarker(
         eii.MarkerBodyRigid(bodyNumber=ground, localHT=exu.HT(rotation=RotationMatrixZ(theta0[0]), translation=[0.0, 0.0, 0.0]))
     )
-    m1_prox = face_marker(0, "proximal")
-    m1_dist = face_marker(0, "distal", RotationMatrixZ(theta0[1]))
-    m2_prox = face_marker(1, "proximal")
-    m2_dist = face_marker(1, "distal")
-    joint_markers = [(m_ground, m1_prox), (m1_dist, m2_prox)]
-
-    joints = []
-    torque_connectors = []
-    symbolic = []
-    for j, (ma, mb) in enumerate(joint_markers, start=1):
+    markers: dict[str, Any] = {"ground": m_ground}
+    if fast:
+        markers["link1_proximal"] = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=bodies[0]["nRigidBody"]))
+        markers["link2_proximal"] = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=bodies[1]["nRigidBody"]))
+        markers["link1_distal_point"] = face_point_marker(0)
         if lock_joints:
+            markers["link1_distal"] = face_marker(0, "distal", RotationMatrixZ(theta0[1]))
+    else:
+        markers["link1_proximal"] = face_marker(0, "proximal")
+        markers["link1_distal"] = face_marker(0, "distal", RotationMatrixZ(theta0[1]))
+        markers["link2_proximal"] = face_marker(1, "proximal")
+    markers["link2_distal_point"] = face_point_marker(1)
+
+    # joints
+    joints = []
+    if lock_joints:
+        for ma, mb in ((m_ground, markers["link1_proximal"]), (markers["link1_distal"], markers["link2_proximal"])):
             joints.append(mbs.AddObject(eii.ObjectJointGeneric(markerNumbers=[ma, mb], constrainedAxes=[1, 1, 1, 1, 1, 1])))
-        else:
-            joints.append(mbs.AddObject(eii.ObjectJointRevoluteZ(markerNumbers=[ma, mb])))
-        turns = mbs.AddNode(eii.NodeGenericData(numberOfDataCoordinates=1, initialCoordinates=[0.0]))
-        conn = mbs.AddObject(
-            eii.ObjectConnectorTorsionalSpringDamper(
-                markerNumbers=[ma, mb], nodeNumber=turns, stiffness=0.0, damping=joint_damping
+    else:
+        joints.append(mbs.AddObject(eii.ObjectJointRevoluteZ(markerNumbers=[m_ground, markers["link1_proximal"]])))
+        if fast:
+            joints.append(
+                mbs.AddObject(eii.ObjectJointSpherical(markerNumbers=[markers["link1_distal_point"], markers["link2_proximal"]], constrainedAxes=[1, 1, 0]))
             )
+            joints.append(
+                mbs.AddObject(eii.ObjectJointGeneric(markerNumbers=[m_ground, markers["link2_proximal"]], constrainedAxes=[0, 0, 1, 1, 1, 0]))
+            )
+        else:
+            joints.append(mbs.AddObject(eii.ObjectJointRevoluteZ(markerNumbers=[markers["link1_distal"], markers["link2_proximal"]])))
+
+    # joint damping and drive torques
+    symbolic: list[Any] = []  # expression trees must outlive the model
+    drive_items: list[Any] = []
+    r1 = links[0].face_rotation_matrix("distal")[2]  # link 1 distal-face rotation about z per modal coordinate
+    n_q1 = r1.size
+    if fast:
+        # coordinates of the drive object: [rigid1 (6), modal1 (n_q1), rigid2 (6)]; psi = Rxyz angle index 5
+        n_c = 12 + n_q1
+        i_psi1, i_psi2 = 5, 6 + n_q1 + 5
+        g1 = np.zeros(n_c)
+        g1[i_psi1] = 1.0
+        g2 = np.zeros(n_c)
+        g2[i_psi2] = 1.0
+        g2[i_psi1] = -1.0
+        g2[6 : 6 + n_q1] = -r1
+        node_list = [bodies[0]["nRigidBody"], bodies[0]["nGenericODE2"], bodies[1]["nRigidBody"]]
+        mass0 = exu.MatrixContainer()
+        mass0.SetWithDenseMatrix(np.zeros((n_c, n_c)), useDenseMatrix=True)
+        dmat = exu.MatrixContainer()
+        dmat.SetWithDenseMatrix(joint_damping * (np.outer(g1, g1) + np.outer(g2, g2)), useDenseMatrix=True)
+        kmat = exu.MatrixContainer()
+        kmat.SetWithDenseMatrix(np.zeros((n_c, n_c)), useDenseMatrix=True)
+        drive_items.append(
+            mbs.AddObject(eii.ObjectGenericODE2(nodeNumbers=node_list, massMatrix=mass0, stiffnessMatrix=kmat, dampingMatrix=dmat, visualization=eii.VObjectGenericODE2(show=False)))
         )
-        sf = CreateSymbolicUserFunction(mbs, _torque_function(params, j), "springTorqueUserFunction", conn)
-        mbs.SetObjectParameter(conn, "springTorqueUserFunction", sf)
-        symbolic.append(sf)  # the expression tree must outlive the model
-        torque_connectors.append(conn)
+        # generalized drive force s(t) * (A1 g1 + A2 g2), s(t) = sin(omega t) for 0 <= t <= t_off
+        force = float(params["torque1_amplitude_n_m"]) * g1 + float(params["torque2_amplitude_n_m"]) * g2
+        coord_of = [(node_list[0], k) for k in range(6)] + [(node_list[1], k) for k in range(n_q1)] + [(node_list[2], k) for k in range(6)]
+        for idx in np.flatnonzero(np.abs(force) > 0.0):
+            node, k = coord_of[idx]
+            mc = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=int(k)))
+            load = mbs.AddLoad(eii.LoadCoordinate(markerNumber=mc, load=0.0))
+            sf = CreateSymbolicUserFunction(mbs, _drive_function(params, float(force[idx])), "loadUserFunction", load)
+            mbs.SetLoadParameter(load, "loadUserFunction", sf)
+            symbolic.append(sf)
+            drive_items.append(load)
+    else:
+        for j, (ma, mb) in enumerate(((m_ground, markers["link1_proximal"]), (markers["link1_distal"], markers["link2_proximal"])), start=1):
+            turns = mbs.AddNode(eii.NodeGenericData(numberOfDataCoordinates=1, initialCoordinates=[0.0]))
+            conn = mbs.AddObject(
+                eii.ObjectConnectorTorsionalSpringDamper(markerNumbers=[ma, mb], nodeNumber=turns, stiffness=0.0, damping=joint_damping)
+            )
+            sf = CreateSymbolicUserFunction(mbs, _torque_function(params, j), "springTorqueUserFunction", conn)
+            mbs.SetObjectParameter(conn, "springTorqueUserFunction", sf)
+            symbolic.append(sf)
+            drive_items.append(conn)
 
     ovt = exu.OutputVariableType
     sensors = {
-        "joint1_rotation": mbs.AddSensor(eii.SensorObject(objectNumber=torque_connectors[0], outputVariableType=ovt.Rotation, storeInternal=True)),
-        "joint2_rotation": mbs.AddSensor(eii.SensorObject(objectNumber=torque_connectors[1], outputVariableType=ovt.Rotation, storeInternal=True)),
-        "tip_position": mbs.AddSensor(eii.SensorMarker(markerNumber=m2_dist, outputVariableType=ovt.Position, storeInternal=True)),
+        "link1_frame": mbs.AddSensor(eii.SensorNode(nodeNumber=bodies[0]["nRigidBody"], outputVariableType=ovt.Coordinates, storeInternal=True)),
+        "link2_frame": mbs.AddSensor(eii.SensorNode(nodeNumber=bodies[1]["nRigidBody"], outputVariableType=ovt.Coordinates, storeInternal=True)),
         "link1_modal": mbs.AddSensor(eii.SensorNode(nodeNumber=bodies[0]["nGenericODE2"], outputVariableType=ovt.Coordinates, storeInternal=True)),
         "link2_modal": mbs.AddSensor(eii.SensorNode(nodeNumber=bodies[1]["nGenericODE2"], outputVariableType=ovt.Coordinates, storeInternal=True)),
+        "tip_position": mbs.AddSensor(eii.SensorMarker(markerNumber=markers["link2_distal_point"], outputVariableType=ovt.Position, storeInternal=True)),
     }
+    if not fast:
+        for j, conn in enumerate(drive_items, start=1):
+            sensors[f"joint{j}_rotation"] = mbs.AddSensor(eii.SensorObject(objectNumber=conn, outputVariableType=ovt.Rotation, storeInternal=True))
     mbs.Assemble()
 
     # transverse (local y) deflection of each distal face centre per modal coordinate
     deflection_rows = [lfe.face_displacement_matrix("distal")[1] for lfe in links]
 
     def read_outputs(model: Model) -> dict[str, np.ndarray]:
-        d1 = model.sensor_data("joint1_rotation")
-        d2 = model.sensor_data("joint2_rotation")
-        tip = model.sensor_data("tip_position")
+        f1 = model.sensor_data("link1_frame")
+        f2 = model.sensor_data("link2_frame")
         q1 = model.sensor_data("link1_modal")[:, 1:]
         q2 = model.sensor_data("link2_modal")[:, 1:]
+        tip = model.sensor_data("tip_position")
+        if "joint1_rotation" in model.sensors:  # reference formulation: the connectors measure the joints
+            a1 = model.sensor_data("joint1_rotation")[:, 1]
+            a2 = model.sensor_data("joint2_rotation")[:, 1]
+        else:  # Rxyz angle about z (planar motion) and the linearised distal-face rotation
+            a1 = f1[:, 6]
+            a2 = f2[:, 6] - f1[:, 6] - q1 @ r1
         return {
-            "time_s": d1[:, 0].copy(),
-            "joint_angles_rad": np.column_stack([theta0[0] + d1[:, 1], theta0[1] + d2[:, 1]]),
+            "time_s": f1[:, 0].copy(),
+            "joint_angles_rad": np.column_stack([theta0[0] + a1, theta0[1] + a2]),
             "tip_position_m": tip[:, 1:3].copy(),
             "link_deflection_m": np.column_stack([q1 @ deflection_rows[0], q2 @ deflection_rows[1]]),
         }
@@ -300,6 +398,7 @@ def build_arm_flexible(
         "interface": interface,
         "n_modes": n_modes,
         "mesh_size_m": float(mesh_size_m),
+        "formulation": formulation,
         "rigid_body_node": "RotationRxyz",
     }
     for i, (lfe, dinfo) in enumerate(zip(links, damping_info), start=1):
@@ -317,9 +416,9 @@ def build_arm_flexible(
         "bodies": [b["oFFRFreducedOrder"] for b in bodies],
         "rigid_nodes": [b["nRigidBody"] for b in bodies],
         "modal_nodes": [b["nGenericODE2"] for b in bodies],
-        "markers": {"ground": m_ground, "link1_proximal": m1_prox, "link1_distal": m1_dist, "link2_proximal": m2_prox, "link2_distal": m2_dist},
+        "markers": markers,
         "joints": joints,
-        "torque_connectors": torque_connectors,
+        "drive": drive_items,
         "symbolic_functions": symbolic,
         "cms": [b["cms"] for b in bodies],
         "link_fe": links,
@@ -327,7 +426,14 @@ def build_arm_flexible(
     return Model(
         kind="arm_ffrf",
         params=params,
-        options={**opts.to_dict(), "n_modes": n_modes, "interface": interface, "mesh_size_m": float(mesh_size_m), "lock_joints": bool(lock_joints)},
+        options={
+            **opts.to_dict(),
+            "n_modes": n_modes,
+            "interface": interface,
+            "mesh_size_m": float(mesh_size_m),
+            "lock_joints": bool(lock_joints),
+            "formulation": formulation,
+        },
         system_container=sc,
         mbs=mbs,
         sensors=sensors,

@@ -19,6 +19,8 @@ Exudyn items:
   ``ObjectConnectorCoordinateSpringDamper`` between the rotation coordinates
   whose force user function returns ``c * dv - tau`` (Exudyn applies ``+f`` to
   marker 0's coordinate and ``-f`` to marker 1's; checked by the torque-sign test).
+  By default the law is an Exudyn *symbolic* user function (C++); ``user_functions=
+  "python"`` gives the plain-Python one (identical results, 2-4 times slower).
 * ``dim=3``: ``NodeRigidBodyRxyz`` + ``ObjectRigidBody`` with the full box inertia
   (``InertiaCuboid``), ``ObjectJointRevoluteZ`` joints, and per joint one
   ``ObjectConnectorTorsionalSpringDamper`` (stiffness 0) whose torque user function
@@ -45,19 +47,39 @@ from flexmbs.models.arm_common import (
 from flexmbs.models.base import Model, ModelError
 from flexmbs.models.parameters import ParameterSet
 
-__all__ = ["build_arm_rigid", "joint_torque_user_function"]
+__all__ = ["build_arm_rigid", "joint_torque_user_function", "USER_FUNCTIONS"]
 
 
-def joint_torque_user_function(params: ParameterSet, joint: int) -> Callable[..., float]:
+USER_FUNCTIONS = ("symbolic", "python")
+
+
+def _torque_law_constants(params: ParameterSet, joint: int) -> tuple[float, float, float]:
+    if joint not in (1, 2):
+        raise ModelError(f"joint must be 1 or 2, got {joint}")
+    return (
+        float(params[f"torque{joint}_amplitude_n_m"]),
+        float(params["torque_omega_rad_s"]),
+        float(params["torque_off_time_s"]),
+    )
+
+
+def joint_torque_user_function(
+    params: ParameterSet,
+    joint: int,
+    mode: str = "python",
+    mbs=None,
+    item_type_name: str = "ObjectConnectorCoordinateSpringDamper",
+):
     """Exudyn spring/torque user function of joint ``joint``: ``f = c * rate - tau(t)``.
 
-    The returned function has the signature shared by
+    The function has the signature shared by
     ``ObjectConnectorCoordinateSpringDamper.springForceUserFunction`` and
     ``ObjectConnectorTorsionalSpringDamper.springTorqueUserFunction``
     ``(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset)``.
-    The damping value is read from the connector's own ``damping`` parameter, so
-    the connector documents it. Exudyn applies ``-f`` to the distal coordinate
+    The damping value is the connector's own ``damping`` parameter, so the
+    connector documents it. Exudyn applies ``-f`` to the distal coordinate
     (marker 1), i.e. ``tau - c * rate`` counter-clockwise on the distal body.
+    ``tau(t)`` is :func:`flexmbs.models.arm_common.torque_n_m`.
 
     Parameters
     ----------
@@ -65,14 +87,40 @@ def joint_torque_user_function(params: ParameterSet, joint: int) -> Callable[...
         The arm parameter set (torque amplitudes, frequency, cut-off).
     joint
         1 or 2.
+    mode
+        ``"python"``: a Python callable calling ``torque_n_m``. ``"symbolic"``: the
+        same law recorded once as an Exudyn symbolic expression (evaluated in C++,
+        2-4 times faster runs; ``Evaluate`` reproduces ``torque_n_m`` exactly, see
+        the tests). Keep the returned object alive while the system exists.
+    mbs, item_type_name
+        Needed for ``mode="symbolic"``: the system and the connector class name
+        (``"ObjectConnectorCoordinateSpringDamper"`` or
+        ``"ObjectConnectorTorsionalSpringDamper"``).
     """
-    if joint not in (1, 2):
-        raise ModelError(f"joint must be 1 or 2, got {joint}")
+    amp, omega, t_off = _torque_law_constants(params, joint)
+    if mode == "python":
 
-    def user_function(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):  # noqa: N803
-        return damping * velocity - torque_n_m(params, joint, t)
+        def user_function(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):  # noqa: N803
+            return damping * velocity - torque_n_m(params, joint, t)
 
-    return user_function
+        return user_function
+    if mode != "symbolic":
+        raise ModelError(f"user_functions='{mode}' is not allowed; allowed: {', '.join(USER_FUNCTIONS)}")
+    if mbs is None:
+        raise ModelError("a symbolic joint user function needs the MainSystem (mbs)")
+    import exudyn as exu
+    from exudyn.advancedUtilities import CreateSymbolicUserFunction
+
+    esym = exu.symbolic
+    zero = esym.Real(0.0)
+
+    def symbolic_law(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):  # noqa: N803
+        # torque_n_m: 0 for t > t_off or t < 0, else amp sin(omega t) (t = t_off included)
+        tau = esym.IfThenElse(t > t_off, zero, esym.IfThenElse(t < 0.0, zero, amp * esym.sin(omega * t)))
+        return damping * velocity - tau
+
+    name = "springTorqueUserFunction" if item_type_name == "ObjectConnectorTorsionalSpringDamper" else "springForceUserFunction"
+    return CreateSymbolicUserFunction(mbs, symbolic_law, name, itemTypeName=item_type_name)
 
 
 def _link_com_and_tip(geoms: tuple[LinkGeometry, LinkGeometry], theta1_rad: float, theta2_rad: float):
@@ -86,7 +134,9 @@ def _link_com_and_tip(geoms: tuple[LinkGeometry, LinkGeometry], theta1_rad: floa
     return (com1, com2), (phi1, phi2)
 
 
-def build_arm_rigid(params: ParameterSet, options: ArmOptions | None = None, dim: int = 2) -> Model:
+def build_arm_rigid(
+    params: ParameterSet, options: ArmOptions | None = None, dim: int = 2, user_functions: str = "symbolic"
+) -> Model:
     """Build the rigid two-link arm.
 
     Parameters
@@ -98,6 +148,9 @@ def build_arm_rigid(params: ParameterSet, options: ArmOptions | None = None, dim
     dim
         2: planar rigid bodies (3 coordinates per link); 3: spatial rigid bodies with
         Tait-Bryan (``NodeRigidBodyRxyz``) nodes and the full box inertia.
+    user_functions
+        ``"symbolic"`` (default, C++-evaluated joint law) or ``"python"``; same results
+        (see :func:`joint_torque_user_function`).
 
     Returns
     -------
@@ -113,7 +166,7 @@ def build_arm_rigid(params: ParameterSet, options: ArmOptions | None = None, dim
     Raises
     ------
     ModelError
-        For ``dim`` other than 2 or 3, or invalid geometry.
+        For ``dim`` other than 2 or 3, an unknown ``user_functions``, or invalid geometry.
     """
     import exudyn as exu
     import exudyn.itemInterface as eii
@@ -121,6 +174,8 @@ def build_arm_rigid(params: ParameterSet, options: ArmOptions | None = None, dim
 
     if dim not in (2, 3):
         raise ModelError(f"build_arm_rigid: dim must be 2 or 3, got {dim}")
+    if user_functions not in USER_FUNCTIONS:
+        raise ModelError(f"user_functions='{user_functions}' is not allowed; allowed: {', '.join(USER_FUNCTIONS)}")
     opts = options or ArmOptions()
     geoms = (link_geometry(params, 1, opts), link_geometry(params, 2, opts))
     theta0 = initial_angles_rad(opts)
@@ -166,7 +221,8 @@ def build_arm_rigid(params: ParameterSet, options: ArmOptions | None = None, dim
         rotation_markers += [mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=n, coordinate=2)) for n in nodes]
         handles["ground_node"] = ground_node
     for j, ((b0, p0), (b1, p1)) in enumerate(joint_points, start=1):
-        user_function = joint_torque_user_function(params, j)
+        connector_type = "ObjectConnectorCoordinateSpringDamper" if dim == 2 else "ObjectConnectorTorsionalSpringDamper"
+        user_function = joint_torque_user_function(params, j, user_functions, mbs, connector_type)
         if dim == 2:
             m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=b0, localPosition=p0))
             m1 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=b1, localPosition=p1))
@@ -193,7 +249,7 @@ def build_arm_rigid(params: ParameterSet, options: ArmOptions | None = None, dim
             )
         handles[f"joint{j}"] = joint
         handles[f"joint{j}_actuator"] = actuator
-        handles[f"joint{j}_user_function"] = user_function  # keep the Python callable alive
+        handles[f"joint{j}_user_function"] = user_function  # keep it alive (symbolic: its expression tree)
 
     sensors: dict[str, int] = {}
 
@@ -224,7 +280,7 @@ def build_arm_rigid(params: ParameterSet, options: ArmOptions | None = None, dim
     return Model(
         kind=f"arm_rigid_{dim}d",
         params=params,
-        options={**opts.to_dict(), "dim": dim},
+        options={**opts.to_dict(), "dim": dim, "user_functions": user_functions},
         system_container=sc,
         mbs=mbs,
         sensors=sensors,

@@ -220,6 +220,27 @@ class LinkFE:
             out[c] = weights @ phi[3 * nodes + c, :]
         return out
 
+    def face_rotation_matrix(self, face: str) -> np.ndarray:
+        """(3, n_columns): small rotation vector of a named face per modal coordinate.
+
+        The weighted least-squares rigid rotation of the face nodes (the
+        "inertia concept" of ``MarkerSuperElementRigid``):
+        ``theta = J^-1 sum_i w_i p_i x u_i`` with ``p_i`` the node position
+        relative to the weighted face centre and ``J = sum_i w_i (|p_i|^2 I - p_i p_i^T)``.
+        Exact for a rigid (RBE2) face, the face-average section rotation otherwise.
+        """
+        nodes, weights = self._face(face)
+        pos = np.asarray(self.fem.GetNodePositionsAsArray())[nodes]
+        p = pos - weights @ pos
+        j = np.einsum("i,ij,ik->jk", weights, p, p)
+        inertia = np.trace(j) * np.eye(3) - j
+        phi = self.mode_basis
+        out = np.zeros((3, phi.shape[1]))
+        for c in range(phi.shape[1]):
+            u = phi[:, c].reshape(-1, 3)[nodes]
+            out[:, c] = np.linalg.solve(inertia, weights @ np.cross(p, u))
+        return out
+
     def _face(self, face: str) -> tuple[np.ndarray, np.ndarray]:
         if face == "proximal":
             return self.proximal_nodes, self.proximal_weights

@@ -20,8 +20,8 @@ from flexmbs.models.arm_beam import (
     clamped_free_frequency_eb_hz,
     shear_coefficient_rectangle,
 )
-from flexmbs.models.arm_common import ArmOptions, gravity_vector, initial_angles_rad, link_geometry
-from flexmbs.models.arm_rigid import build_arm_rigid
+from flexmbs.models.arm_common import ArmOptions, gravity_vector, initial_angles_rad, link_geometry, torque_n_m
+from flexmbs.models.arm_rigid import build_arm_rigid, joint_torque_user_function
 from flexmbs.models.base import ModelError
 from flexmbs.models.parameters import load_parameter_set
 from flexmbs.models.solver import solve_dynamic, solver_settings
@@ -84,6 +84,38 @@ def test_invalid_structure_fails_loudly(params):
         build_arm_beam2d(params, structural_damping="rayleigh")
     with pytest.raises(ModelError, match="elements"):
         build_arm_beam2d(params, n_elements_per_link=0)
+    with pytest.raises(ModelError, match="user_functions"):
+        build_arm_rigid(params, user_functions="numba")
+
+
+@pytest.mark.parametrize("item_type", ["ObjectConnectorCoordinateSpringDamper", "ObjectConnectorTorsionalSpringDamper"])
+def test_symbolic_joint_law_is_torque_n_m(params, item_type):
+    """The C++ (symbolic) joint law reproduces c * rate - torque_n_m exactly,
+    including t = t_off (torque still on) and just after it."""
+    import exudyn as exu
+
+    mbs = exu.SystemContainer().AddSystem()
+    t_off = params["torque_off_time_s"]
+    times = [-0.1, 0.0, 0.05, 1.234, t_off - 1e-9, t_off, t_off + 1e-9, 4.0]
+    for joint in (1, 2):
+        law = joint_torque_user_function(params, joint, "symbolic", mbs, item_type)
+        python_law = joint_torque_user_function(params, joint, "python")
+        for t in times:
+            expected = 0.02 * 0.7 - torque_n_m(params, joint, t)
+            assert law.Evaluate(mbs, t, 0, 0.1, 0.7, 0.0, 0.02, 0.0) == pytest.approx(expected, abs=1e-15)
+            assert python_law(mbs, t, 0, 0.1, 0.7, 0.0, 0.02, 0.0) == expected
+
+
+@pytest.mark.parametrize("kind", ["rigid2d", "rigid3d", "beam"])
+def test_python_and_symbolic_user_functions_agree(params, kind):
+    builders = {
+        "rigid2d": lambda uf: build_arm_rigid(params, dim=2, user_functions=uf),
+        "rigid3d": lambda uf: build_arm_rigid(params, dim=3, user_functions=uf),
+        "beam": lambda uf: build_arm_beam2d(params, user_functions=uf),
+    }
+    outs = [_solve(builders[kind](uf), 0.2) for uf in ("python", "symbolic")]
+    for key in ("joint_angles_rad", "tip_position_m", "link_deflection_m"):
+        np.testing.assert_allclose(outs[0][key], outs[1][key], rtol=0, atol=1e-13)
 
 
 # ---------------------------------------------------------------------------
