@@ -117,7 +117,15 @@ def _check_n_elements(n_elements: int) -> None:
         raise ModelError(f"number of beam elements per link must be an integer >= 1, got {n_elements!r}")
 
 
-def _add_link(mbs, geom: LinkGeometry, section: BeamSection, start_xy: np.ndarray, angle_rad: float, n_elements: int, gravity: list[float]):
+def _add_link(
+    mbs,
+    geom: LinkGeometry,
+    section: BeamSection,
+    start_xy: np.ndarray,
+    angle_rad: float,
+    n_elements: int,
+    gravity: list[float],
+):
     """Add one link's nodes, elements and gravity; return (node list, element list)."""
     import exudyn.itemInterface as eii
 
@@ -369,18 +377,34 @@ def build_link_cantilever_beam2d(
     load = mbs.AddLoad(eii.LoadForceVector(markerNumber=m_tip, loadVector=[0.0, float(tip_force_n), 0.0]))
     ovt = exu.OutputVariableType
     sensors = {
-        "tip_position": mbs.AddSensor(eii.SensorNode(nodeNumber=nodes[-1], outputVariableType=ovt.Position, storeInternal=True, writeToFile=False)),
-        "tip_coordinates": mbs.AddSensor(eii.SensorNode(nodeNumber=nodes[-1], outputVariableType=ovt.Coordinates, storeInternal=True, writeToFile=False)),
+        name: mbs.AddSensor(eii.SensorNode(nodeNumber=nodes[-1], outputVariableType=var, storeInternal=True, writeToFile=False))
+        for name, var in (("tip_position", ovt.Position), ("tip_coordinates", ovt.Coordinates))
     }
     mbs.Assemble()
     clamped = [int(i) for i in mbs.systemData.GetNodeLTGODE2(nodes[0])]
     return Model(
         kind="link_cantilever_beam2d",
         params=params,
-        options={**opts.to_dict(), "link": link, "n_elements": int(n_elements), "tip_force_n": float(tip_force_n), "structural_damping": structural_damping},
+        options={
+            **opts.to_dict(),
+            "link": link,
+            "n_elements": int(n_elements),
+            "tip_force_n": float(tip_force_n),
+            "structural_damping": structural_damping,
+        },
         system_container=sc,
         mbs=mbs,
         sensors=sensors,
-        handles={"nodes": list(nodes), "elements": list(elements), "constraints": constraints, "tip_load": load, "clamped_coordinates": clamped},
-        info={"section": section.to_dict(), "length_m": geom.length_m, "clamped_free_f1_eb_hz": clamped_free_frequency_eb_hz(geom, 1)},
+        handles={
+            "nodes": list(nodes),
+            "elements": list(elements),
+            "constraints": constraints,
+            "tip_load": load,
+            "clamped_coordinates": clamped,
+        },
+        info={
+            "section": section.to_dict(),
+            "length_m": geom.length_m,
+            "clamped_free_f1_eb_hz": clamped_free_frequency_eb_hz(geom, 1),
+        },
     )

@@ -106,10 +106,16 @@ def link_geometry(params: ParameterSet, link: int, options: ArmOptions | None = 
     )
 
 
+TORQUE_OFF_SLACK_S = 1e-9
+"""A step landing on t_off (up to this slack) still carries the torque."""
+
+
 def torque_n_m(params: ParameterSet, joint: int, t_s: float) -> float:
     """Joint torque tau_i(t) = tau_i0 sin(omega t) for 0 <= t <= t_off, else 0 (seed 001, eq. 8)."""
     amp = float(params[f"torque{joint}_amplitude_n_m"])
-    if t_s > float(params["torque_off_time_s"]) or t_s < 0.0:
+    t_off = float(params["torque_off_time_s"])
+    # Sensor/solver times drift by ~1e-12 s: a step landing on t_off keeps its torque deterministically.
+    if t_s > t_off + TORQUE_OFF_SLACK_S or t_s < 0.0:
         return 0.0
     return amp * math.sin(float(params["torque_omega_rad_s"]) * t_s)
 

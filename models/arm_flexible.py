@@ -52,8 +52,9 @@ __all__ = ["build_arm_flexible", "arm_eigenfrequencies_hz", "modal_damping_matri
 #: Ways of writing joints and drives (see :func:`build_arm_flexible`).
 FORMULATIONS = ("fast", "reference")
 
-#: Frequencies below this (Hz) count as rigid-body / zero modes in :func:`arm_eigenfrequencies_hz`.
-ZERO_FREQUENCY_HZ = 1.0e-3
+#: Upper bound (Hz) for the joint (pendulum) modes that come out as numerical zeros with
+#: free joints in :func:`arm_eigenfrequencies_hz`; larger values mean something is wrong.
+ZERO_FREQUENCY_HZ = 0.5
 
 
 def link_modes(
@@ -451,30 +452,46 @@ def arm_eigenfrequencies_hz(
     joints: str = "free",
     n_values: int = 6,
     mesh_size_m: float = 0.010,
+    formulation: str = "fast",
 ) -> np.ndarray:
     """Undamped eigenfrequencies (Hz) of the flexible arm, linearised at the start pose.
 
     Uses ``mbs.ComputeODE2Eigenvalues(convert2Frequencies=True)`` with the joint
     constraints projected out (dense SVD null space of the constraint Jacobian,
-    ``ignoreAlgebraicEquations=False``). Frequencies below
-    :data:`ZERO_FREQUENCY_HZ` are rigid-body/zero modes and are dropped; the
-    first ``n_values`` of the rest are returned (fewer if the system has fewer).
+    ``ignoreAlgebraicEquations=False``). With ``joints="free"`` the two lowest
+    values are the joint (pendulum) modes and are dropped: Exudyn does not
+    linearise gravity through the constraint forces and the joint drives have
+    no stiffness, so they come out as numerical zeros (observed below 0.01 Hz; a
+    value above :data:`ZERO_FREQUENCY_HZ` raises ``ModelError``). What remains
+    are the elastic modes of the chain with free (pinned) joints.
+    ``joints="locked"`` welds both joints (a cantilevered two-link beam) and
+    nothing is dropped. The first ``n_values`` are returned (fewer if the
+    reduced system has fewer).
 
     Notes
     -----
-    Exudyn does not linearise gravity through the constraint forces and the
-    torque connectors have no stiffness, so with ``joints="free"`` the pendulum
-    modes come out as (near) zero and are filtered; what remains are the
-    elastic modes of the chain with free (pinned) joints. ``joints="locked"``
-    welds both joints (a cantilevered two-link beam).
+    A single clamped-free mode per link represents the free-joint chain
+    poorly (its first elastic mode came out 40 % above a Craig-Bampton or
+    2-mode basis); the locked-joint modes converge much faster.
     """
     if joints not in ("free", "locked"):
         raise ModelError(f"joints = '{joints}'; allowed: free, locked")
     if not isinstance(n_values, int) or n_values < 1:
         raise ModelError(f"n_values = {n_values!r}; must be an integer >= 1")
-    model = build_arm_flexible(params, options, n_modes=n_modes, interface=interface, mesh_size_m=mesh_size_m, lock_joints=joints == "locked")
+    model = build_arm_flexible(
+        params,
+        options,
+        n_modes=n_modes,
+        interface=interface,
+        mesh_size_m=mesh_size_m,
+        lock_joints=joints == "locked",
+        formulation=formulation,
+    )
     freq, _ = model.mbs.ComputeODE2Eigenvalues(
         convert2Frequencies=True, useAbsoluteValues=True, ignoreAlgebraicEquations=False, useSparseSolver=False
     )
-    freq = np.sort(np.asarray(freq, dtype=float))
-    return freq[freq > ZERO_FREQUENCY_HZ][:n_values]
+    freq = np.sort(np.abs(np.asarray(freq, dtype=float)))
+    n_zero = 2 if joints == "free" else 0
+    if n_zero and (freq.size < n_zero or freq[n_zero - 1] > ZERO_FREQUENCY_HZ):
+        raise ModelError(f"expected {n_zero} zero joint modes below {ZERO_FREQUENCY_HZ} Hz, got {freq[:n_zero + 1]}")
+    return freq[n_zero:][:n_values]

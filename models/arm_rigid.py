@@ -37,6 +37,7 @@ from typing import Callable
 import numpy as np
 
 from flexmbs.models.arm_common import (
+    TORQUE_OFF_SLACK_S,
     ArmOptions,
     LinkGeometry,
     gravity_vector,
@@ -116,7 +117,7 @@ def joint_torque_user_function(
 
     def symbolic_law(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):  # noqa: N803
         # torque_n_m: 0 for t > t_off or t < 0, else amp sin(omega t) (t = t_off included)
-        tau = esym.IfThenElse(t > t_off, zero, esym.IfThenElse(t < 0.0, zero, amp * esym.sin(omega * t)))
+        tau = esym.IfThenElse(t > t_off + TORQUE_OFF_SLACK_S, zero, esym.IfThenElse(t < 0.0, zero, amp * esym.sin(omega * t)))
         return damping * velocity - tau
 
     name = "springTorqueUserFunction" if item_type_name == "ObjectConnectorTorsionalSpringDamper" else "springForceUserFunction"
@@ -198,7 +199,9 @@ def build_arm_rigid(
         )
         if dim == 2:
             node = mbs.AddNode(eii.NodeRigidBody2D(referenceCoordinates=[com[0], com[1], phi]))
-            body = mbs.AddObject(eii.ObjectRigidBody2D(nodeNumber=node, mass=inertia.mass, inertia=inertia.inertiaTensor[2, 2]))
+            body = mbs.AddObject(
+                eii.ObjectRigidBody2D(nodeNumber=node, mass=inertia.mass, inertia=inertia.inertiaTensor[2, 2])
+            )
         else:
             node = mbs.AddNode(eii.NodeRigidBodyRxyz(referenceCoordinates=[com[0], com[1], com[2], 0.0, 0.0, phi]))
             body = mbs.AddObject(eii.ObjectRigidBody(nodeNumber=node, mass=inertia.mass, inertia=inertia.GetInertia6D()))
@@ -253,18 +256,28 @@ def build_arm_rigid(
 
     sensors: dict[str, int] = {}
 
-    def add_sensor(name: str, sensor) -> None:
-        sensors[name] = mbs.AddSensor(sensor)
+    def node_sensor(name: str, node, variable) -> None:
+        sensors[name] = mbs.AddSensor(
+            eii.SensorNode(nodeNumber=node, outputVariableType=variable, storeInternal=True, writeToFile=False)
+        )
 
+    def body_sensor(name: str, body, local_position: list[float], variable) -> None:
+        sensors[name] = mbs.AddSensor(
+            eii.SensorBody(
+                bodyNumber=body, localPosition=local_position, outputVariableType=variable, storeInternal=True, writeToFile=False
+            )
+        )
+
+    origin = [0.0, 0.0, 0.0]
     for i, (node, body) in enumerate(zip(nodes, bodies), start=1):
         handles[f"link{i}_node"] = node
         handles[f"link{i}_body"] = body
-        add_sensor(f"link{i}_coordinates", eii.SensorNode(nodeNumber=node, outputVariableType=ovt.Coordinates, storeInternal=True, writeToFile=False))
-        add_sensor(f"link{i}_coordinates_t", eii.SensorNode(nodeNumber=node, outputVariableType=ovt.Coordinates_t, storeInternal=True, writeToFile=False))
-        add_sensor(f"link{i}_com_position", eii.SensorBody(bodyNumber=body, localPosition=[0.0, 0.0, 0.0], outputVariableType=ovt.Position, storeInternal=True, writeToFile=False))
-        add_sensor(f"link{i}_com_velocity", eii.SensorBody(bodyNumber=body, localPosition=[0.0, 0.0, 0.0], outputVariableType=ovt.Velocity, storeInternal=True, writeToFile=False))
-        add_sensor(f"link{i}_angular_velocity", eii.SensorBody(bodyNumber=body, localPosition=[0.0, 0.0, 0.0], outputVariableType=ovt.AngularVelocity, storeInternal=True, writeToFile=False))
-    add_sensor("tip_position", eii.SensorBody(bodyNumber=bodies[1], localPosition=[half[1], 0.0, 0.0], outputVariableType=ovt.Position, storeInternal=True, writeToFile=False))
+        node_sensor(f"link{i}_coordinates", node, ovt.Coordinates)
+        node_sensor(f"link{i}_coordinates_t", node, ovt.Coordinates_t)
+        body_sensor(f"link{i}_com_position", body, origin, ovt.Position)
+        body_sensor(f"link{i}_com_velocity", body, origin, ovt.Velocity)
+        body_sensor(f"link{i}_angular_velocity", body, origin, ovt.AngularVelocity)
+    body_sensor("tip_position", bodies[1], [half[1], 0.0, 0.0], ovt.Position)
 
     mbs.Assemble()
     rotation_index = 2 if dim == 2 else 5

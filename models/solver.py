@@ -36,7 +36,9 @@ class SolverSettings:
     spectral_radius
         Generalized-alpha numerical damping (1 = none).
     newton_relative_tolerance, newton_absolute_tolerance
-        Newton tolerances.
+        Newton tolerances. The absolute one (residual norm per coordinate, N or
+        N*m) is a floor for residuals that start at zero: the beam reference's
+        axial stiffness leaves a residual noise of about 1e-7 N, so 1e-8 stalls.
     modified_newton
         Keep the Jacobian over steps (fast); ``max_modified_newton_iterations`` caps it.
     """
@@ -46,7 +48,7 @@ class SolverSettings:
     method: str = "generalized_alpha"
     spectral_radius: float = 0.9
     newton_relative_tolerance: float = 1.0e-6
-    newton_absolute_tolerance: float = 1.0e-8
+    newton_absolute_tolerance: float = 1.0e-6
     modified_newton: bool = True
     max_modified_newton_iterations: int = 5
 
@@ -97,11 +99,10 @@ def exudyn_settings(settings: SolverSettings, end_time_s: float):
     ti.newton.maxModifiedNewtonIterations = settings.max_modified_newton_iterations
     ti.generalizedAlpha.spectralRadius = settings.spectral_radius
     ti.generalizedAlpha.computeInitialAccelerations = True
-    ss.solutionSettings.writeSolutionToFile = False
-    ss.solutionSettings.sensorsWritePeriod = settings.step_s
-    ss.solutionSettings.writeInitialValues = True
-    ss.displayComputationTime = False
-    ss.displayStatistics = False
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = settings.step_s
+    ss.show.computationTime = False
+    ss.show.statistics = False
     return ss
 
 

@@ -46,7 +46,7 @@ def _solve(model, end_time_s: float, step_s: float = STEP_S) -> dict[str, np.nda
 def _torque_law(params, t_s: np.ndarray) -> np.ndarray:
     """tau_i(t) written out here (independent of arm_common.torque_n_m): (n, 2)."""
     t_s = np.atleast_1d(t_s)
-    on = (t_s >= 0.0) & (t_s <= params["torque_off_time_s"])
+    on = (t_s >= 0.0) & (t_s <= params["torque_off_time_s"] + 1e-9)  # the documented 1e-9 s slack at t_off
     s = np.sin(params["torque_omega_rad_s"] * t_s) * on
     return np.column_stack([params["torque1_amplitude_n_m"] * s, params["torque2_amplitude_n_m"] * s])
 
