@@ -10,19 +10,26 @@ proximal joint frame (body x along the link axis, y in plane, z = joint axis).
 Layout (``ArmOptions``): the arm moves in the x-y plane. Link 1's frame is at the
 origin, rotated by theta1 about z; link 2's frame sits at the centre of link 1's
 distal face, rotated by theta1 + theta2 (``initial_angles_rad``; "hanging" is
-link 1 along -y). Joint 1 (ground-link 1) and joint 2 (link 1 distal face -
-link 2 proximal face) are revolute about z (``ObjectJointRevoluteZ``; the
-out-of-plane rotations and translations are constrained) at the centres of the
-end faces, on ``MarkerSuperElementRigid`` markers built from the named faces'
-nodes and area weights. ``lock_joints=True`` replaces them by fully fixed
-joints (``ObjectJointGeneric``) for locked-joint eigenfrequencies.
+link 1 along -y). Joint 1 (ground - link 1, at the origin) and joint 2 (centre
+of link 1's distal face - centre of link 2's proximal face) are revolute about
+z; face centres and face motion come from the named faces' nodes and area
+weights (``MarkerSuperElementRigid`` / ``MarkerSuperElementPosition``).
+``lock_joints=True`` replaces them by fully fixed joints (``ObjectJointGeneric``)
+for locked-joint eigenfrequencies.
 
-Loads: gravity (``gravity_vector``) on both links; at each joint an
-``ObjectConnectorTorsionalSpringDamper`` with stiffness 0, viscous damping
-``joint_damping_n_m_s_per_rad`` on the relative joint rate and the joint torque
-``torque_n_m(params, joint, t)`` (positive counter-clockwise about +z on the
-outboard link, the reaction on the inboard link / ground; zero after
-``torque_off_time_s``), evaluated in C++ as an Exudyn symbolic user function.
+Loads: gravity (``gravity_vector``) on both links; at each joint viscous
+damping ``joint_damping_n_m_s_per_rad`` on the relative joint rate and the joint
+torque ``torque_n_m(params, joint, t)`` (positive counter-clockwise about +z on
+the outboard link, the reaction on the inboard link / ground; zero after
+``torque_off_time_s``), evaluated in C++ by Exudyn symbolic user functions.
+Two ways of writing joints and drives give the same motion (to 1e-11 in the
+tests): ``formulation="reference"`` (torsional spring-dampers and revolute
+joints on rigid face markers) and the default ``"fast"`` (planar
+constraints and a linear joint-rate damper), about 3x cheaper; see
+:func:`build_arm_flexible`.
+
+Mode selection: only in-plane bending modes are retained (``fe`` module):
+out-of-plane bending, torsion and axial modes are dropped for the planar arm.
 
 Structural damping is per mode: the reduced damping matrix
 ``D = M Phi diag(2 zeta_k omega_k) Phi^T M`` is built from the eigen-decomposition
@@ -159,8 +166,9 @@ def build_arm_flexible(
     options
         :class:`ArmOptions` (in-plane side, gravity, start pose).
     n_modes
-        In-plane bending eigenmodes per link (>= 1). ``"craig_bampton"`` adds the
-        2 in-plane static modes of the distal face to them.
+        In-plane bending eigenmodes per link (>= 1; 0 allowed for
+        ``"craig_bampton"``, which adds the 2 in-plane static modes of the
+        distal face to them).
     interface
         ``"clamped_free"`` (default) or ``"craig_bampton"`` (:mod:`flexmbs.models.fe`).
     mesh_size_m
@@ -209,8 +217,9 @@ def build_arm_flexible(
     opts = options or ArmOptions()
     if interface not in INTERFACES:
         raise ModelError(f"interface '{interface}' is not allowed; allowed: {', '.join(INTERFACES)}")
-    if not isinstance(n_modes, int) or isinstance(n_modes, bool) or n_modes < 1:
-        raise ModelError(f"n_modes = {n_modes!r}; must be an integer >= 1")
+    lowest = 0 if interface == "craig_bampton" else 1
+    if not isinstance(n_modes, int) or isinstance(n_modes, bool) or n_modes < lowest:
+        raise ModelError(f"n_modes = {n_modes!r}; must be an integer >= {lowest} for interface '{interface}'")
     if not (isinstance(mesh_size_m, (int, float)) and mesh_size_m > 0):
         raise ModelError(f"mesh_size_m = {mesh_size_m!r}; must be > 0")
     if formulation not in FORMULATIONS:
