@@ -19,7 +19,7 @@ from flexmbs.app import metrics as mt
 from flexmbs.app.simulate import Result, arm_scenario, simulate
 from flexmbs.models import beam_theory as bt
 from flexmbs.models.arm import build_arm
-from flexmbs.models.arm_common import ArmOptions, link_geometry, rigid_arm_linear_modes
+from flexmbs.models.arm_common import ArmOptions, DEFAULT_MESH_SIZE_M, link_geometry, rigid_arm_linear_modes
 from flexmbs.models.parameters import ParameterSet
 from flexmbs.models.solver import SolverSettings, solver_settings
 
@@ -54,7 +54,7 @@ def simulate_arm_pair(
     options: ArmOptions | None = None,
     settings: SolverSettings | None = None,
     end_time_s: float | None = None,
-    mesh_size_m: float = 0.010,
+    mesh_size_m: float = DEFAULT_MESH_SIZE_M,
     family: str = "ffrf",
     rigid: Result | None = None,
 ) -> ArmPair:
@@ -220,7 +220,7 @@ def arm_eigen(
     options: ArmOptions | None = None,
     n_modes: int = 1,
     interface: str = "clamped_free",
-    mesh_size_m: float = 0.010,
+    mesh_size_m: float = DEFAULT_MESH_SIZE_M,
     n_values: int = 4,
 ) -> dict[str, Any]:
     """Eigenfrequencies of the flexible arm and the beam-theory values of each link.

@@ -7,7 +7,7 @@ a :class:`~flexmbs.models.base.Model` that is neither solved nor plotted.
 
 from __future__ import annotations
 
-from flexmbs.models.arm_common import ArmOptions
+from flexmbs.models.arm_common import ArmOptions, DEFAULT_MESH_SIZE_M
 from flexmbs.models.base import Model, ModelError
 from flexmbs.models.parameters import ParameterSet
 
@@ -24,7 +24,7 @@ def build_arm(
     family: str | None = None,
     dim: int = 2,
     options: ArmOptions | None = None,
-    mesh_size_m: float = 0.010,
+    mesh_size_m: float = DEFAULT_MESH_SIZE_M,
     n_elements_per_link: int = 8,
     lock_joints: bool = False,
 ) -> Model:

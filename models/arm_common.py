@@ -106,6 +106,10 @@ def link_geometry(params: ParameterSet, link: int, options: ArmOptions | None = 
     )
 
 
+DEFAULT_MESH_SIZE_M = 0.0075
+"""FFRF link mesh size (second-order tetrahedra): first in-plane frequency of both links within
+0.4 % of a 3.3 mm mesh (10 mm: link 2 +0.67 %), at about the cost of 10 mm."""
+
 TORQUE_OFF_SLACK_S = 1e-9
 """A step landing on t_off (up to this slack) still carries the torque."""
 

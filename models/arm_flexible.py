@@ -22,10 +22,11 @@ damping ``joint_damping_n_m_s_per_rad`` on the relative joint rate and the joint
 torque ``torque_n_m(params, joint, t)`` (positive counter-clockwise about +z on
 the outboard link, the reaction on the inboard link / ground; zero after
 ``torque_off_time_s``), evaluated in C++ by Exudyn symbolic user functions.
-Two ways of writing joints and drives give the same motion (to 1e-11 in the
+Two ways of writing joints and drives give the same motion (4e-7 relative,
+1e-13 with Craig-Bampton bases, in the
 tests): ``formulation="reference"`` (torsional spring-dampers and revolute
 joints on rigid face markers) and the default ``"fast"`` (planar
-constraints and a linear joint-rate damper), about 3x cheaper; see
+constraints and a linear joint-rate damper), 5-8x cheaper; see
 :func:`build_arm_flexible`.
 
 Mode selection: only in-plane bending modes are retained (``fe`` module):
@@ -49,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from flexmbs.models.arm_common import ArmOptions, gravity_vector, initial_angles_rad, link_geometry
+from flexmbs.models.arm_common import DEFAULT_MESH_SIZE_M, TORQUE_OFF_SLACK_S, ArmOptions, gravity_vector, initial_angles_rad, link_geometry
 from flexmbs.models.base import Model, ModelError
 from flexmbs.models.fe import INTERFACES, LinkFE, bar_spec_from_geometry, build_link_fe
 from flexmbs.models.parameters import ParameterSet
@@ -70,7 +71,7 @@ def link_modes(
     options: ArmOptions | None = None,
     n_modes: int = 1,
     interface: str = "clamped_free",
-    mesh_size_m: float = 0.010,
+    mesh_size_m: float = DEFAULT_MESH_SIZE_M,
     keep: str = "in_plane",
 ) -> LinkFE:
     """The meshed link ``link`` (1 or 2) with its retained modes (cached, :func:`~flexmbs.models.fe.build_link_fe`)."""
@@ -125,14 +126,15 @@ def _torque_function(params: ParameterSet, joint: int):
 
     def springTorqueUserFunction(mbs, t, itemNumber, rotation, angularVelocity, stiffness, damping, offset):
         zero = esym.Real(0.0)  # IfThenElse takes symbolic reals only
-        drive = esym.IfThenElse(t <= t_off, amp * esym.sin(omega * t), zero)
-        return damping * angularVelocity - esym.IfThenElse(t < 0.0, zero, drive)
+        # torque_n_m: 0 for t > t_off (+ its slack) or t < 0, else amp sin(omega t)
+        tau = esym.IfThenElse(t > t_off + TORQUE_OFF_SLACK_S, zero, esym.IfThenElse(t < 0.0, zero, amp * esym.sin(omega * t)))
+        return damping * angularVelocity - tau
 
     return springTorqueUserFunction
 
 
 def _drive_function(params: ParameterSet, scale: float):
-    """loadUserFunction of one drive coordinate: ``scale * sin(omega t)`` for 0 <= t <= t_off, else 0."""
+    """loadUserFunction of one drive coordinate: ``scale * torque_n_m(...) / amplitude``, i.e. ``scale sin(omega t)`` for 0 <= t <= t_off."""
     import exudyn as exu
 
     esym = exu.symbolic
@@ -141,8 +143,7 @@ def _drive_function(params: ParameterSet, scale: float):
 
     def loadUserFunction(mbs, t, load):
         zero = esym.Real(0.0)  # IfThenElse takes symbolic reals only
-        drive = esym.IfThenElse(t <= t_off, scale * esym.sin(omega * t), zero)
-        return esym.IfThenElse(t < 0.0, zero, drive)
+        return esym.IfThenElse(t > t_off + TORQUE_OFF_SLACK_S, zero, esym.IfThenElse(t < 0.0, zero, scale * esym.sin(omega * t)))
 
     return loadUserFunction
 
@@ -152,7 +153,7 @@ def build_arm_flexible(
     options: ArmOptions | None = None,
     n_modes: int = 1,
     interface: str = "clamped_free",
-    mesh_size_m: float = 0.010,
+    mesh_size_m: float = DEFAULT_MESH_SIZE_M,
     lock_joints: bool = False,
     *,
     formulation: str = "fast",
@@ -172,14 +173,18 @@ def build_arm_flexible(
     interface
         ``"clamped_free"`` (default) or ``"craig_bampton"`` (:mod:`flexmbs.models.fe`).
     mesh_size_m
-        netgen ``maxh`` of the second-order tetrahedral mesh (10 mm: first
-        frequencies within 0.3 % of a 5 mm mesh).
+        netgen ``maxh`` of the second-order tetrahedral mesh. First in-plane
+        frequency against a 3.3 mm mesh: 10 mm +0.36 % (link 1) / +0.67 % (link 2),
+        7.5 mm +0.36 % / +0.37 %, 5 mm +0.07 % / +0.09 %; the peak link
+        deflection (forced phase) is 0.5 % / 1.3 % low at 10 mm, 0.5 % / 0.7 % at
+        7.5 mm and 0.1 % / 0.2 % at 5 mm.
     lock_joints
         Weld both joints (eigenfrequency studies); joint 2 is then a fully
         fixed ``ObjectJointGeneric`` on the face markers in either formulation.
     formulation
         How joints and drives are written; both give the same motion (the test
-        suite checks it), ``"fast"`` is about 3x cheaper:
+        suite checks it), ``"fast"`` is 5-8x cheaper (5 s of motion in 1.4-2.2 s
+        instead of 9-14 s):
 
         ``"reference"``
             Textbook Exudyn: ``MarkerSuperElementRigid`` on all four end faces,
@@ -323,6 +328,7 @@ def build_arm_flexible(
     # joint damping and drive torques
     symbolic: list[Any] = []  # expression trees must outlive the model
     drive_items: list[Any] = []
+    drive_loads: list[dict[str, Any]] = []  # fast formulation: one LoadCoordinate per driven coordinate
     r1 = links[0].face_rotation_matrix("distal")[2]  # link 1 distal-face rotation about z per modal coordinate
     n_q1 = r1.size
     if fast:
@@ -345,7 +351,8 @@ def build_arm_flexible(
         drive_items.append(
             mbs.AddObject(eii.ObjectGenericODE2(nodeNumbers=node_list, massMatrix=mass0, stiffnessMatrix=kmat, dampingMatrix=dmat, visualization=eii.VObjectGenericODE2(show=False)))
         )
-        # generalized drive force s(t) * (A1 g1 + A2 g2), s(t) = sin(omega t) for 0 <= t <= t_off
+        # generalized drive force tau1(t) g1 + tau2(t) g2 = s(t) (A1 g1 + A2 g2): torque_n_m gives both
+        # joints the same time law s(t) = sin(omega t) on 0 <= t <= t_off (one omega, one t_off)
         force = float(params["torque1_amplitude_n_m"]) * g1 + float(params["torque2_amplitude_n_m"]) * g2
         coord_of = [(node_list[0], k) for k in range(6)] + [(node_list[1], k) for k in range(n_q1)] + [(node_list[2], k) for k in range(6)]
         for idx in np.flatnonzero(np.abs(force) > 0.0):
@@ -356,6 +363,7 @@ def build_arm_flexible(
             mbs.SetLoadParameter(load, "loadUserFunction", sf)
             symbolic.append(sf)
             drive_items.append(load)
+            drive_loads.append({"load": load, "node": node, "coordinate": int(k), "scale": float(force[idx]), "function": sf})
     else:
         for j, (ma, mb) in enumerate(((m_ground, markers["link1_proximal"]), (markers["link1_distal"], markers["link2_proximal"])), start=1):
             turns = mbs.AddNode(eii.NodeGenericData(numberOfDataCoordinates=1, initialCoordinates=[0.0]))
@@ -429,6 +437,7 @@ def build_arm_flexible(
         "markers": markers,
         "joints": joints,
         "drive": drive_items,
+        "drive_loads": drive_loads,
         "symbolic_functions": symbolic,
         "cms": [b["cms"] for b in bodies],
         "link_fe": links,
@@ -460,7 +469,7 @@ def arm_eigenfrequencies_hz(
     interface: str = "clamped_free",
     joints: str = "free",
     n_values: int = 6,
-    mesh_size_m: float = 0.010,
+    mesh_size_m: float = DEFAULT_MESH_SIZE_M,
     formulation: str = "fast",
 ) -> np.ndarray:
     """Undamped eigenfrequencies (Hz) of the flexible arm, linearised at the start pose.

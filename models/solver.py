@@ -50,7 +50,7 @@ class SolverSettings:
     newton_relative_tolerance: float = 1.0e-6
     newton_absolute_tolerance: float = 1.0e-6
     modified_newton: bool = True
-    max_modified_newton_iterations: int = 5
+    max_modified_newton_iterations: int = 2
 
     def to_dict(self) -> dict:
         return asdict(self)

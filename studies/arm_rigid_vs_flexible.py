@@ -274,9 +274,9 @@ def run(
                                    rigid=ref_pair.rigid)
             _conv(f"modes 1 clamped-free -> {n} {iface.replace('_', '-')}", ref_m, arm_metrics_partial(pm))
     if not quick:
-        say("convergence: mesh 10 mm -> 7 mm")
-        pm = simulate_arm_pair(pset, n_modes=1, options=opts, settings=settings, mesh_size_m=0.007, rigid=base.rigid)
-        _conv("mesh 10 mm -> 7 mm (1 mode)", ref_m, arm_metrics_partial(pm))
+        say("convergence: mesh 7.5 mm -> 5 mm")
+        pm = simulate_arm_pair(pset, n_modes=1, options=opts, settings=settings, mesh_size_m=0.005, rigid=base.rigid)
+        _conv("mesh 7.5 mm -> 5 mm (1 mode)", ref_m, arm_metrics_partial(pm))
 
     # 5. Independent element family: geometrically exact 2D beams vs FFRF (Craig-Bampton, converged basis).
     say("reference check: FFRF vs geometrically exact beam")
