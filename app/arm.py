@@ -32,9 +32,15 @@ __all__ = [
     "HIGHPASS_CUTOFF_HZ",
 ]
 
-HIGHPASS_CUTOFF_HZ = 8.0
-"""Cut-off separating the elastic vibration (link modes >= ~100 Hz here) from the
-rigid-body motion (forcing 1.91 Hz, pendulum ~0.9 Hz) in the elastic tip deflection."""
+HIGHPASS_CUTOFF_HZ = 50.0
+"""Cut-off separating the elastic vibration from the quasi-static deflection that follows
+the rigid-body motion (forcing 1.91 Hz and its harmonics, pendulum 0.9 Hz). The arm's
+free-joint elastic modes lie at 447 Hz and above (Craig-Bampton, 2 modes), so 50 Hz keeps
+every mode; the filter's own response time, about 1/(2 pi 50 Hz) = 3 ms, bounds how
+finely a settling time can be resolved."""
+
+FREE_DECAY_WINDOW_S = 0.2
+"""Window after t_off in which the elastic ringing is transformed (df = 5 Hz)."""
 
 
 @dataclass
@@ -90,12 +96,64 @@ def forward_kinematics_m(params: ParameterSet, joint_angles_rad: np.ndarray) -> 
 
 
 def elastic_vibration_m(time_s: np.ndarray, signal: np.ndarray, cutoff_hz: float = HIGHPASS_CUTOFF_HZ) -> np.ndarray:
-    """Zero-phase high-pass (4th-order Butterworth) of a deflection signal: its vibration part."""
+    """Vibration part of a deflection signal: the signal minus its zero-phase low-pass.
+
+    The low-pass is a 2nd-order Bessel filter run forwards and backwards: its step
+    response does not ring (a Butterworth high-pass rings near its cut-off after the
+    torque step at t_off and shows a spurious peak there). A step in the quasi-static
+    deflection leaves a short non-oscillating blip of about 1/cutoff in the result.
+    """
     import scipy.signal
 
     dt = float(np.mean(np.diff(time_s)))
-    sos = scipy.signal.butter(4, cutoff_hz, btype="highpass", fs=1.0 / dt, output="sos")
-    return scipy.signal.sosfiltfilt(sos, signal, axis=0)
+    sos = scipy.signal.bessel(2, cutoff_hz, btype="lowpass", fs=1.0 / dt, output="sos", norm="phase")
+    return signal - scipy.signal.sosfiltfilt(sos, signal, axis=0)
+
+
+def ringing_after_cutoff_m(time_s: np.ndarray, deflection: np.ndarray, t_off_s: float,
+                           window_s: float = 0.2, degree: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Free elastic ringing after the torque cut-off: deflection minus a smooth trend.
+
+    Only samples with t >= t_off are used, so the load step at t_off cannot leak in;
+    the trend (gravity sag following the slow pendulum swing) is a least-squares
+    polynomial of ``degree`` over the window, which cannot follow the link modes
+    (hundreds of Hz) but follows the 0.9 Hz swing to well below the ringing.
+
+    Returns
+    -------
+    (times, ringing) over [t_off, t_off + window_s].
+    """
+    mask = (time_s >= t_off_s - 1e-12) & (time_s <= t_off_s + window_s + 1e-12)
+    tw = time_s[mask]
+    x = tw - t_off_s
+    d = deflection[mask]
+    d2 = d.reshape(len(tw), -1)
+    trend = np.column_stack([np.polyval(np.polyfit(x, d2[:, j], degree), x) for j in range(d2.shape[1])])
+    return tw, (d2 - trend).reshape(d.shape)
+
+
+def ringing_settling_time_s(time_s: np.ndarray, vibration: np.ndarray, t_off_s: float, band: float,
+                            reference_window_s: float = 0.02) -> tuple[float | None, float]:
+    """Settling of the free elastic ringing after t_off, relative to its own peak.
+
+    The reference amplitude is the peak ||v|| within ``reference_window_s`` after
+    t_off; the settling time is the first t >= t_off after which the peak-hold
+    envelope max_{tau >= t} ||v(tau)|| stays below ``band`` times it.
+
+    Returns
+    -------
+    (settling time after t_off or None if never, reference amplitude)
+    """
+    v = np.linalg.norm(np.atleast_2d(vibration.T).T, axis=1) if vibration.ndim > 1 else np.abs(vibration)
+    after = time_s >= t_off_s - 1e-12
+    ref = float(np.max(v[after & (time_s <= t_off_s + reference_window_s)]))
+    if not ref > 0:
+        return None, ref
+    env = np.maximum.accumulate(v[::-1])[::-1]  # peak hold from the future
+    ok = after & (env <= band * ref)
+    if not np.any(ok):
+        return None, ref
+    return float(time_s[np.argmax(ok)] - t_off_s), ref
 
 
 def _vector_spectrum(t: np.ndarray, x: np.ndarray, t1: float, t2: float) -> mt.Spectrum:
@@ -140,7 +198,9 @@ def arm_metrics(pair: ArmPair) -> dict[str, Any]:
     out["elastic_tip_deflection_peak_m"] = float(np.max(np.linalg.norm(e_tip, axis=1)))
     out["link_deflection_peak_m"] = [float(v) for v in np.max(np.abs(f["link_deflection_m"]), axis=0)]
     out["rms_u_m"] = mt.rms_in_window(t, u, t1, t2)
-    out["rms_elastic_vibration_m"] = mt.rms_in_window(t, e_vib, t1, t2)
+    # The zero-phase filter smears the t_off step about 2/cutoff backwards: keep it out of the window.
+    t2_vib = min(t2, t_off - 2.0 / HIGHPASS_CUTOFF_HZ)
+    out["rms_elastic_vibration_m"] = mt.rms_in_window(t, e_vib, t1, t2_vib)
     err = mt.peak_angular_error_rad(f["joint_angles_rad"], r["joint_angles_rad"])
     out["peak_angular_error_rad"] = [float(v) for v in err]
     out["peak_angular_error_deg"] = [float(math.degrees(v)) for v in err]
@@ -154,16 +214,33 @@ def arm_metrics(pair: ArmPair) -> dict[str, Any]:
 
     # Settling after t_off: the seed's u = x_f - x_r, and the elastic vibration alone.
     s_u = mt.settling_time_s(t, u, t_off, t1, t2, band=band)
-    s_e = mt.settling_time_s(t, e_vib, t_off, t1, t2, band=band)
+    s_e = mt.settling_time_s(t, e_tip, t_off, t1, t2, band=band)
     out["settling_time_u_s"] = s_u.settling_time_s if s_u.settled else None
     out["settling_time_elastic_s"] = s_e.settling_time_s if s_e.settled else None
+    t_dec2 = min(t_off + FREE_DECAY_WINDOW_S, float(t[-1]))
+    has_decay = t_dec2 - t_off >= 0.05
+    if has_decay:
+        t_rv, ring_v = ringing_after_cutoff_m(t, f["link_deflection_m"], t_off, t_dec2 - t_off)
+        t_ring, ring_ref = ringing_settling_time_s(t_rv, ring_v, t_off, band)
+    else:
+        t_ring, ring_ref = None, float("nan")
+    out["settling_time_ringing_s"] = t_ring
+    out["ringing_peak_after_t_off_m"] = ring_ref
+    vib_forced = mt.peak_in_window(t, e_vib, t1, t2_vib)
+    out["elastic_vibration_peak_in_window_m"] = vib_forced
+    out["premise_settling_ringing"] = _premise(
+        t_ring is not None,
+        f"reference: the ringing's own peak within 20 ms of t_off ({1e6 * ring_ref:.3f} um; link deflections minus a cubic trend over {FREE_DECAY_WINDOW_S:g} s); the seed's reference, the elastic "
+        f"oscillation in [t1, t2], is only {1e6 * vib_forced:.3f} um (the links follow the 1.9 Hz forcing quasi-statically)",
+    )
     out["premise_settling_u"] = _premise(
         s_u.settled,
         "u = x_f - x_r " + ("decays below 5 % of its [t1, t2] peak" if s_u.settled else
                             "never stays below 5 % of its [t1, t2] peak before the end: rigid and flexible pendulum motions drift apart"),
     )
     out["premise_settling_elastic"] = _premise(
-        s_e.settled, f"vibration part (high-pass {HIGHPASS_CUTOFF_HZ:g} Hz) of the elastic tip deflection"
+        s_e.settled, "elastic tip deflection (tip minus the kinematic tip of the arm's own joint angles) "
+        + ("settles" if s_e.settled else "keeps following the free pendulum swing (tau about 2 s) and never settles before the end"),
     )
 
     # Rise time: time for each joint's response to reach 95 % of its steady forced amplitude (rigid and flexible).
@@ -193,15 +270,27 @@ def arm_metrics(pair: ArmPair) -> dict[str, Any]:
     # Vector signals: per-bin amplitude of the 2D vector, sqrt(A_x^2 + A_y^2) (the norm of u would rectify it).
     spec_u = _vector_spectrum(t, u, t1, t_fft2)
     spec_r = _vector_spectrum(t, r["tip_position_m"], t1, t_fft2)
-    link2_vib = elastic_vibration_m(t, f["link_deflection_m"][:, 1])
-    spec_e = mt.fft_amplitude_spectrum(t, link2_vib, t1, t_fft2)
+    spec_e = mt.fft_amplitude_spectrum(t, f["link_deflection_m"][:, 1], t1, t_fft2, remove_mean=True)
     pk_u = mt.find_peaks_hz(spec_u.freq_hz, spec_u.amplitude, n=3)
     pk_r = mt.find_peaks_hz(spec_r.freq_hz, spec_r.amplitude, n=1)
-    above = spec_e.freq_hz > HIGHPASS_CUTOFF_HZ
-    pk_e = mt.find_peaks_hz(spec_e.freq_hz[above], spec_e.amplitude[above], n=3)
+    pk_e = mt.find_peaks_hz(spec_e.freq_hz, spec_e.amplitude, n=3, min_rel_height=1e-3)
     out["spectrum_peaks_u_hz"] = [float(v) for v in pk_u.freq_hz]
     out["spectrum_peaks_elastic_hz"] = [float(v) for v in pk_e.freq_hz]
     out["spectrum_peak_rigid_hz"] = float(pk_r.freq_hz[0]) if len(pk_r.freq_hz) else None
+    # The rigid tip over the whole forced phase (longer window, finer df): separates pendulum and forcing.
+    spec_rl = _vector_spectrum(t, r["tip_position_m"], 0.0, t_off)
+    pk_rl = mt.find_peaks_hz(spec_rl.freq_hz, spec_rl.amplitude, n=2, min_rel_height=0.05)
+    out["spectrum_peaks_rigid_forced_phase_hz"] = [float(v) for v in pk_rl.freq_hz]
+    # The elastic ringing after the torque cut-off (free decay): where the link modes really are.
+    if has_decay:
+        spec_d = _vector_spectrum(t_rv, ring_v, float(t_rv[0]), float(t_rv[-1]))
+        keep = spec_d.freq_hz >= HIGHPASS_CUTOFF_HZ  # below: what the cubic trend leaves of the pendulum swing
+        spec_d = mt.Spectrum(spec_d.freq_hz[keep], spec_d.amplitude[keep])
+        pk_d = mt.find_peaks_hz(spec_d.freq_hz, spec_d.amplitude, n=3, min_rel_height=0.01)
+        out["spectrum_peaks_free_decay_hz"] = [float(v) for v in pk_d.freq_hz]
+        out["_spectra_free_decay"] = spec_d
+    else:
+        out["spectrum_peaks_free_decay_hz"] = []
     out["forcing_frequency_hz"] = f_force
     pend = [float(v) for v in lin["freq_hz"]]
     resolvable = all(mt.frequencies_resolvable(fp, f_force, float(p["fft_window_s"])) for fp in pend) if pend else True

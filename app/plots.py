@@ -47,19 +47,21 @@ def save_figure(fig: Any, out_dir: str | Path, name: str, dpi: int = 130) -> lis
     return paths
 
 
-def plot_joint_angles(results: dict[str, Any], t_off_s: float | None = None, ax=None):
-    """Joint angles of several results (seed 001 Figure 3).
+def plot_joint_angles(results: dict[str, Any], t_off_s: float | None = None, ax=None, difference: bool = True):
+    """Joint angles of several results (seed 001 Figure 3), and their difference.
 
     Parameters
     ----------
     results
-        ``{label: Result}`` with ``time_s`` and ``joint_angles_rad`` signals.
+        ``{label: Result}`` with ``time_s`` and ``joint_angles_rad`` signals; the first is the reference.
     t_off_s
         Torque cut-off, drawn as a vertical line.
     ax
-        Two axes (joint 1, joint 2) or None.
+        Two (three with ``difference``) axes, or None.
+    difference
+        Add a panel with each result minus the first, in millidegrees (same time grid required).
     """
-    fig, axs = _axes(ax, 2, 1, figsize=(7.5, 5.5))
+    fig, axs = _axes(ax, 3 if difference else 2, 1, figsize=(7.5, 7.5 if difference else 5.5))
     styles = ["-", "--", ":", "-."]
     for j, a in enumerate(axs[:2]):
         for k, (label, res) in enumerate(results.items()):
@@ -68,6 +70,19 @@ def plot_joint_angles(results: dict[str, Any], t_off_s: float | None = None, ax=
             a.axvline(t_off_s, color="0.5", lw=0.8, ls=":")
         a.set_ylabel(f"theta{j + 1} [deg]")
         a.grid(alpha=0.3)
+    if difference and len(axs) > 2:
+        items = list(results.items())
+        ref_label, ref = items[0]
+        a = axs[2]
+        for label, res in items[1:]:
+            if len(res.signals["time_s"]) != len(ref.signals["time_s"]):
+                continue
+            diff = np.degrees(res.signals["joint_angles_rad"] - ref.signals["joint_angles_rad"]) * 1e3
+            a.plot(res.signals["time_s"], diff[:, 0], lw=1.0, label=f"theta1: {label} - {ref_label}")
+            a.plot(res.signals["time_s"], diff[:, 1], lw=1.0, label=f"theta2: {label} - {ref_label}")
+        a.set_ylabel("difference [mdeg]")
+        a.grid(alpha=0.3)
+        a.legend(loc="best", fontsize=7)
     axs[0].legend(loc="best", fontsize=8)
     axs[-1].set_xlabel("time [s]")
     axs[0].set_title("Joint angles, rigid vs flexible")

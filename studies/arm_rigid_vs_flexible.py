@@ -34,7 +34,7 @@ from typing import Any, Callable
 import numpy as np
 
 from flexmbs.app import plots
-from flexmbs.app.arm import ArmPair, arm_eigen, arm_metrics, simulate_arm_pair
+from flexmbs.app.arm import HIGHPASS_CUTOFF_HZ, ArmPair, arm_eigen, arm_metrics, simulate_arm_pair
 from flexmbs.app.progress import silent
 from flexmbs.app.report import ReportItem
 from flexmbs.app.simulate import atomic_write_text, provenance_base
@@ -77,6 +77,8 @@ class ArmStudyResult:
             ReportItem("figure", "Joint angles, rigid vs flexible (seed Figure 3)", "joint_angles.png"),
             ReportItem("figure", "Elastic tip displacement u = x_f - x_r", "tip_displacement.png"),
             ReportItem("figure", "Spectrum of the tip displacement, window [t1, t1 + 1 s], Hann (seed Table 2)", "spectrum.png"),
+            ReportItem("figure", "Elastic ringing after the torque cut-off (free decay spectrum)", "spectrum_free_decay.png",
+                       "Where the link modes really are: compare with the free-joint eigenfrequencies below."),
             ReportItem("table", "Eigenfrequencies: flexible arm and beam theory", "eigenfrequencies.csv"),
             ReportItem("figure", "Fundamental frequency vs Young's modulus (seed Figure 4a)", "freq_vs_e.png"),
             ReportItem("figure", "RMS tip vibration vs mass ratio (seed Figure 4b)", "rms_vs_mass.png"),
@@ -161,8 +163,10 @@ def claims_table(claims: dict[str, dict[str, Any]], ours: dict[str, float | None
         else:
             verdict = _verdict(mine, val, rtol)
         if an is not None and verdict != "not comparable":
-            seed_vs_analytic = _verdict(val, an, rtol)
-            verdict += f"; seed vs analytic: {seed_vs_analytic}"
+            if "estimate" in how or "bound" in how:
+                verdict += f"; seed / analytic = {val / an:.2g}"
+            else:
+                verdict += f"; seed vs analytic: {_verdict(val, an, rtol)}"
         rows.append({
             "claim": key, "what": c["what"], "source": c["source"], "unit": unit, "seed": val, "flexmbs": mine,
             "analytic": an, "analytic_how": how, "verdict": verdict, "reason": reasons.get(key, ""),
@@ -217,6 +221,7 @@ def run(
     base = simulate_arm_pair(pset, n_modes=1, interface="clamped_free", options=opts, settings=settings)
     m = arm_metrics(base)
     spectra = m.pop("_spectra")
+    spec_decay = m.pop("_spectra_free_decay", None)
     say("eigenfrequencies (joints free / locked) and beam theory")
     eig = arm_eigen(pset, opts, n_modes=1)
     eig_cb = arm_eigen(pset, opts, n_modes=2, interface="craig_bampton")
@@ -246,7 +251,8 @@ def run(
 
     # 4. Convergence, reported as percent change of key metrics.
     conv_rows: list[dict[str, Any]] = []
-    keys = ("rms_u_m", "tip_deviation_peak_m", "elastic_tip_deflection_peak_m", "rms_elastic_vibration_m")
+    keys = ("rms_u_m", "tip_deviation_peak_m", "elastic_tip_deflection_peak_m", "rms_elastic_vibration_m",
+            "settling_time_ringing_s")
 
     def _conv(label: str, ref_m: dict[str, Any], new_m: dict[str, Any]) -> None:
         row: dict[str, Any] = {"change": label}
@@ -304,46 +310,63 @@ def run(
     pk = m["spectrum_peaks_elastic_hz"]
     zeta1 = float(pset["modal_damping_ratios"][0])
     f_el = _first_elastic_hz(eig)
-    t_settle_analytic = math.log(1 / float(pset["settling_band"])) / (zeta1 * 2 * math.pi * f_el) if f_el else None
+    f_ring = m["spectrum_peaks_free_decay_hz"][0] if m["spectrum_peaks_free_decay_hz"] else f_el
+    # zeta1 belongs to link 1's clamped-free mode (eb1); the free-joint arm mode at f_ring has the same modal
+    # damping coefficient and stiffness but less effective mass, so its damping ratio is zeta1 * f_ring / eb1.
+    zeta_eff = zeta1 * f_ring / eb1 if f_ring else None
+    t_settle_analytic = math.log(1 / float(pset["settling_band"])) / (zeta_eff * 2 * math.pi * f_ring) if f_ring else None
     ei1 = g1.youngs_modulus_pa * g1.second_moment_in_plane_m4
     ei2 = g2.youngs_modulus_pa * g2.second_moment_in_plane_m4
     tau1, tau2 = float(pset["torque1_amplitude_n_m"]), float(pset["torque2_amplitude_n_m"])
     # Static tip deflection under the peak torques as end moments (upper-order estimate of the elastic tip deflection).
     defl_est = tau1 * g1.length_m**2 / (2 * ei1) + tau1 * g1.length_m / ei1 * g2.length_m + tau2 * g2.length_m**2 / (2 * ei2)
+    cb_free = [v for v in eig_cb["arm_joints_free_hz"] if v > 1.0]
     ours = {
-        "peak1_hz": pk[0] if len(pk) > 0 else None,
-        "peak2_hz": pk[1] if len(pk) > 1 else None,
-        "peak3_hz": pk[2] if len(pk) > 2 else None,
+        "peak1_hz": cb_free[0] if len(cb_free) > 0 else None,
+        "peak2_hz": cb_free[1] if len(cb_free) > 1 else None,
+        "peak3_hz": cb_free[2] if len(cb_free) > 2 else None,
         "rigid_peak_hz": m["spectrum_peak_rigid_hz"],
-        "tip_deflection_mm": 1e3 * m["tip_deviation_peak_m"],
+        "tip_deflection_mm": 1e3 * m["elastic_tip_deflection_peak_m"],
         "peak_angular_error_deg": m["peak_angular_error_deg"][1],
         "peak_angular_error_joint1_deg": m["peak_angular_error_deg"][0],
         "rms_vibration_mm": 1e3 * m["rms_u_m"],
         "rise_time_rigid_s": m["rise_time_s"]["rigid"][0],
-        "settling_time_flexible_s": m["settling_time_elastic_s"],
+        "settling_time_flexible_s": m["settling_time_ringing_s"],
         "f1_change_at_minus30pct_e_pct": f1_change_pct,
         "rms_change_lower_mass_pct": rms_change_pct,
         "tolerance_check_change_pct": tol_change,
     }
     analytic = {
-        "peak1_hz": (eb1, f"Euler-Bernoulli cantilever, link 1 in plane (link 2: {eb2:.1f} Hz)"),
+        "peak1_hz": (eb1, f"Euler-Bernoulli cantilever, link 1 in plane (link 2: {eb2:.1f} Hz); a lower bound for the free-joint arm"),
         "rigid_peak_hz": (float(pset["torque_omega_rad_s"]) / (2 * math.pi), "forcing omega / 2 pi"),
-        "tip_deflection_mm": (1e3 * defl_est, "static cantilever deflection under the peak torques as end moments (EB)"),
-        "settling_time_flexible_s": (t_settle_analytic, f"ln(1/band)/(zeta1 omega1), first elastic mode of the free-joint arm {f_el:.1f} Hz, zeta1 = {zeta1}" if f_el else ""),
+        "tip_deflection_mm": (1e3 * defl_est, "estimate: static cantilever deflection under the peak torques as end moments (EB)"),
+        "settling_time_flexible_s": (t_settle_analytic, (f"ln(1/band)/(zeta_eff omega) at the ringing frequency {f_ring:.0f} Hz, zeta_eff = zeta1 f_ring / f_link1 = "
+                                      f"{zeta_eff:.3f}" if f_ring else "")),
         "f1_change_at_minus30pct_e_pct": (100 * (math.sqrt(0.7) - 1), "f ~ sqrt(E)"),
     }
+    ring = ", ".join(f"{v:.0f}" for v in m["spectrum_peaks_free_decay_hz"]) or "none found"
+    spec_peaks = ", ".join(f"{v:.2f}" for v in m["spectrum_peaks_u_hz"]) or "none"
     reasons = {
-        "peak1_hz": f"a 15 x 10 mm Ti6Al4V link of 0.25 m cannot bend at 17.6 Hz: its clamped-free first mode is {eb1:.0f} Hz and the free-joint arm's first elastic mode {f_el:.0f} Hz",
-        "peak2_hz": "no arm mode lies near; see eigenfrequencies table",
-        "peak3_hz": "no arm mode lies near; see eigenfrequencies table",
-        "rigid_peak_hz": "the forcing frequency 12/(2 pi) = 1.91 Hz",
-        "tip_deflection_mm": "our value is the peak |x_f - x_r| over the run; the elastic deflection itself is about the analytic estimate",
+        "peak1_hz": (f"flexmbs: first elastic mode of the free-joint arm (Craig-Bampton, 2 modes/link). A 15 x 10 mm Ti6Al4V "
+                     f"link of 0.25 m cannot bend at 17.6 Hz: clamped-free it is {eb1:.0f} Hz, and joints locked the whole arm "
+                     f"is {eig_cb['arm_joints_locked_hz'][0]:.1f} Hz. The spectrum of u over [t1, t1 + 1 s] has peaks at "
+                     f"{spec_peaks} Hz only (forcing and pendulum); the links ring at {ring} Hz after t_off (free decay FFT)"),
+        "peak2_hz": "flexmbs: second free-joint elastic mode; nothing in the arm lies near 46.3 Hz (see eigenfrequencies table)",
+        "peak3_hz": "flexmbs: third free-joint elastic mode; nothing in the arm lies near 82.5 Hz",
+        "rigid_peak_hz": (f"the 1 s window [t1, t1 + 1 s] mixes the 0.90 Hz pendulum transient with the 1.91 Hz forcing, which a "
+                          f"Hann window cannot resolve; over the forced phase [0, t_off] the rigid tip spectrum peaks at "
+                          f"{', '.join(f'{v:.2f}' for v in m['spectrum_peaks_rigid_forced_phase_hz'])} Hz"),
+        "tip_deflection_mm": (f"flexmbs: peak elastic tip deflection (tip minus the kinematic tip of the flexible arm's own joint "
+                              f"angles); peak |x_f - x_r| is {1e3 * m['tip_deviation_peak_m']:.3f} mm. The analytic value is an "
+                              f"upper-order estimate; the seed's 2.6 mm is {2.6 / (1e3 * defl_est):.0f}x it"),
         "peak_angular_error_deg": "rigid and flexible arms differ by the link compliance only: angular errors of this size need a much softer arm",
         "peak_angular_error_joint1_deg": "as joint 2",
         "rms_vibration_mm": "premise: " + m["premise_rms_u"]["note"],
         "rise_time_rigid_s": "premise: " + m["premise_rise_time"]["note"],
-        "settling_time_flexible_s": "elastic vibration (high-pass) after t_off; u = x_f - x_r itself: "
-        + (f"{m['settling_time_u_s']:.2f} s" if m["settling_time_u_s"] is not None else "does not settle"),
+        "settling_time_flexible_s": "flexmbs: the elastic ringing after t_off relative to its own peak; the seed's zeta1 = 0.02 "
+        "is a link-mode ratio, so the stiffer free-joint arm mode is damped more (zeta_eff); step-size sensitive, see convergence (premise: "
+        + m["premise_settling_ringing"]["note"] + "); u = x_f - x_r itself "
+        + (f"settles in {m['settling_time_u_s']:.2f} s" if m["settling_time_u_s"] is not None else "does not settle before the end"),
         "f1_change_at_minus30pct_e_pct": "frequencies scale with sqrt(E): -30 % E gives -16.3 %, not -22 %",
         "rms_change_lower_mass_pct": f"density x {mass_scales[0]:g} vs x 1 (the seed does not state its mass-ratio range)",
         "tolerance_check_change_pct": "largest metric change, Newton tolerance 1e-6 -> 1e-7 (fixed step)",
@@ -381,17 +404,21 @@ def run(
         {"metric": "elastic tip deflection peak [mm]", "rigid": 0.0, "flexible": 1e3 * m["elastic_tip_deflection_peak_m"], "premise": "tip minus kinematic tip of the flexible arm's own joint angles"},
         {"metric": "rise time theta1 to 95 % [s]", "rigid": m["rise_time_s"]["rigid"][0], "flexible": m["rise_time_s"]["flexible"][0],
          "premise": ("holds: " if m["premise_rise_time"]["holds"] else "does not hold: ") + m["premise_rise_time"]["note"]},
-        {"metric": "settling time after t_off, elastic vibration [s]", "rigid": None, "flexible": m["settling_time_elastic_s"],
+        {"metric": "settling time after t_off, elastic ringing [s]", "rigid": None, "flexible": m["settling_time_ringing_s"],
+         "premise": ("holds: " if m["premise_settling_ringing"]["holds"] else "does not hold: ") + m["premise_settling_ringing"]["note"]},
+        {"metric": "settling time after t_off, elastic tip deflection [s]", "rigid": None, "flexible": m["settling_time_elastic_s"],
          "premise": ("holds: " if m["premise_settling_elastic"]["holds"] else "does not hold: ") + m["premise_settling_elastic"]["note"]},
         {"metric": "settling time after t_off, u = x_f - x_r [s]", "rigid": None, "flexible": m["settling_time_u_s"],
          "premise": ("holds: " if m["premise_settling_u"]["holds"] else "does not hold: ") + m["premise_settling_u"]["note"]},
         {"metric": "peak angular error joint 1 / joint 2 [deg]", "rigid": 0.0, "flexible": m["peak_angular_error_deg"], "premise": "-"},
         {"metric": "RMS of u over [t1, t2] [mm]", "rigid": 0.0, "flexible": 1e3 * m["rms_u_m"],
          "premise": ("holds: " if m["premise_rms_u"]["holds"] else "does not hold: ") + m["premise_rms_u"]["note"]},
-        {"metric": "RMS elastic vibration over [t1, t2] [mm]", "rigid": 0.0, "flexible": 1e3 * m["rms_elastic_vibration_m"], "premise": "high-pass part of the elastic tip deflection"},
+        {"metric": "RMS elastic vibration over [t1, t2] [mm]", "rigid": 0.0, "flexible": 1e3 * m["rms_elastic_vibration_m"], "premise": f"elastic tip deflection minus its {HIGHPASS_CUTOFF_HZ:g} Hz zero-phase low-pass"},
         {"metric": "spectrum peaks of u [Hz]", "rigid": m["spectrum_peak_rigid_hz"], "flexible": m["spectrum_peaks_u_hz"],
          "premise": ("holds: " if m["premise_spectrum"]["holds"] else "does not hold: ") + m["premise_spectrum"]["note"]},
-        {"metric": "spectrum peaks of link 2 elastic vibration [Hz]", "rigid": None, "flexible": m["spectrum_peaks_elastic_hz"], "premise": "1 Hz bins, parabolic interpolation"},
+        {"metric": "spectrum peaks of link 2 deflection [Hz]", "rigid": None, "flexible": m["spectrum_peaks_elastic_hz"], "premise": "1 Hz bins, parabolic interpolation, window mean removed"},
+        {"metric": "rigid tip spectrum peaks over [0, t_off] [Hz]", "rigid": m["spectrum_peaks_rigid_forced_phase_hz"], "flexible": None, "premise": "3 s window resolves pendulum and forcing"},
+        {"metric": "elastic ringing after t_off [Hz]", "rigid": None, "flexible": m["spectrum_peaks_free_decay_hz"], "premise": f"high-pass link deflections over 0.2 s after t_off (df = 5 Hz)"},
     ]
     atomic_write_text(out / "metrics_table.csv", _csv_text(table3))
     eig_rows = []
@@ -415,12 +442,17 @@ def run(
                                       window_s=(t1, t2), t_off_s=t_off)
     plots.save_figure(fig, out, "tip_displacement")
     fig = plots.plot_spectrum({"u = x_f - x_r": (spectra["u"].freq_hz, spectra["u"].amplitude),
-                               "link 2 elastic vibration": (spectra["elastic"].freq_hz, np.abs(spectra["elastic"].amplitude)),
-                               "rigid tip": (spectra["rigid"].freq_hz, spectra["rigid"].amplitude)},
-                              {"u = x_f - x_r": m["spectrum_peaks_u_hz"], "link 2 elastic vibration": m["spectrum_peaks_elastic_hz"],
-                               "rigid tip": [m["spectrum_peak_rigid_hz"]] if m["spectrum_peak_rigid_hz"] else []},
-                              f_max_hz=min(600.0, float(spectra["u"].freq_hz[-1])))
+                               "link 2 deflection": (spectra["elastic"].freq_hz, np.abs(spectra["elastic"].amplitude)),
+                               "rigid tip position": (spectra["rigid"].freq_hz, spectra["rigid"].amplitude)},
+                              {"u = x_f - x_r": m["spectrum_peaks_u_hz"], "link 2 deflection": m["spectrum_peaks_elastic_hz"],
+                               "rigid tip position": [m["spectrum_peak_rigid_hz"]] if m["spectrum_peak_rigid_hz"] else []},
+                              f_max_hz=min(150.0, float(spectra["u"].freq_hz[-1])))
     plots.save_figure(fig, out, "spectrum")
+    if spec_decay is not None:
+        label = "link deflections minus cubic trend, 0.2 s after t_off"
+        fig = plots.plot_spectrum({label: (spec_decay.freq_hz, spec_decay.amplitude)},
+                                  {label: m["spectrum_peaks_free_decay_hz"]}, f_max_hz=float(spec_decay.freq_hz[-1]))
+        plots.save_figure(fig, out, "spectrum_free_decay")
     fig = plots.plot_parameter_sweep(np.array(e_scales), {"first elastic mode, joints free": np.array(f_vs_e, dtype=float),
                                                           "f_ref sqrt(E/E0)": f_ref * np.sqrt(e_scales)},
                                      "E / E0", "frequency [Hz]", title="Fundamental frequency vs stiffness", mark_x=1.0)
@@ -444,7 +476,7 @@ def arm_metrics_window_rms(pair: ArmPair) -> float:
 def arm_metrics_partial(pair: ArmPair) -> dict[str, Any]:
     """Metrics that need no free decay (runs that stop shortly after t2)."""
     from flexmbs.app import metrics as mt
-    from flexmbs.app.arm import elastic_vibration_m, forward_kinematics_m
+    from flexmbs.app.arm import elastic_vibration_m, forward_kinematics_m, ringing_after_cutoff_m, ringing_settling_time_s
 
     p = pair.params
     f, r = pair.flexible.signals, pair.rigid.signals
@@ -452,11 +484,18 @@ def arm_metrics_partial(pair: ArmPair) -> dict[str, Any]:
     t1, t2 = float(p["metric_window_start_s"]), float(p["metric_window_end_s"])
     e_tip = f["tip_position_m"] - forward_kinematics_m(p, f["joint_angles_rad"])
     dx = mt.trajectory_deviation_m(f["tip_position_m"], r["tip_position_m"])
+    t_off = float(p["torque_off_time_s"])
+    t_ring = None
+    if t[-1] >= t_off + 0.05:
+        tw, ring = ringing_after_cutoff_m(t, f["link_deflection_m"], t_off, min(0.2, float(t[-1]) - t_off))
+        t_ring, _ = ringing_settling_time_s(tw, ring, t_off, float(p["settling_band"]))
     return {
+        "settling_time_ringing_s": t_ring,
         "rms_u_m": mt.rms_in_window(t, f["elastic_tip_displacement_m"], t1, t2),
         "tip_deviation_peak_m": float(np.max(dx[t <= t2 + 1e-12])),
         "elastic_tip_deflection_peak_m": float(np.max(np.linalg.norm(e_tip[t <= t2 + 1e-12], axis=1))),
-        "rms_elastic_vibration_m": mt.rms_in_window(t, elastic_vibration_m(t, e_tip), t1, t2),
+        "rms_elastic_vibration_m": mt.rms_in_window(t, elastic_vibration_m(t, e_tip), t1,
+                                                    min(t2, float(p["torque_off_time_s"]) - 2.0 / HIGHPASS_CUTOFF_HZ)),
     }
 
 
