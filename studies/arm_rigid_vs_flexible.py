@@ -84,6 +84,8 @@ class ArmStudyResult:
             ReportItem("figure", "RMS tip vibration vs mass ratio (seed Figure 4b)", "rms_vs_mass.png"),
             ReportItem("table", "Convergence (percent change against the finer setting)", "convergence.csv"),
             ReportItem("table", "FFRF vs geometrically exact beam reference", "reference_check.csv"),
+            ReportItem("table", "The seed's open choices: section side in plane, gravity, start pose (1 mode/link)",
+                       "option_variants.csv", str(self.metrics.get("option_variants_note", ""))),
         ]
         return [i for i in items if (self.out_dir / i.path).exists()]
 
@@ -226,13 +228,13 @@ def run(
     eig = arm_eigen(pset, opts, n_modes=1)
     eig_cb = arm_eigen(pset, opts, n_modes=2, interface="craig_bampton")
 
-    # 2. Figure 4a: fundamental frequency vs E scale (eigen-analysis, joints free).
+    # 2. Figure 4a: fundamental frequency vs E scale (eigen-analysis, joints free, converged Craig-Bampton basis).
     e_scales = [0.7, 1.0, 1.3] if quick else [0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3]
     f_vs_e = []
     for s in e_scales:
         say(f"eigenfrequency at E x {s:g}")
         p_s = pset.with_values(source=f"study: E x {s:g}", youngs_modulus_pa=float(pset["youngs_modulus_pa"]) * s)
-        f_vs_e.append(_first_elastic_hz(arm_eigen(p_s, opts, n_modes=1)))
+        f_vs_e.append(_first_elastic_hz(arm_eigen(p_s, opts, n_modes=2, interface="craig_bampton")))
     f_ref = f_vs_e[e_scales.index(1.0)]
     f1_change_pct = _pct(f_vs_e[0], f_ref)
 
@@ -303,7 +305,23 @@ def run(
         r["vs_beam_link1_pct"] = _pct(r["link1_peak_deflection_m"], beam_row["link1_peak_deflection_m"])
         r["vs_beam_link2_pct"] = _pct(r["link2_peak_deflection_m"], beam_row["link2_peak_deflection_m"])
 
-    # 6. Claims.
+    # 6. The seed's ambiguities: the same metrics under the other documented options.
+    variants = [("default: short side in plane, gravity in plane, hanging", opts),
+                ("long side in plane", ArmOptions(in_plane_side="long", gravity=opts.gravity, start=opts.start)),
+                ("no gravity", ArmOptions(in_plane_side=opts.in_plane_side, gravity="none", start=opts.start)),
+                ("horizontal start", ArmOptions(in_plane_side=opts.in_plane_side, gravity=opts.gravity, start="horizontal"))]
+    var_rows = []
+    for label, vo in variants:
+        say(f"option variant: {label}")
+        pair = base if vo == opts else simulate_arm_pair(pset, n_modes=1, options=vo, settings=settings, end_time_s=t_conv)
+        pm = arm_metrics_partial(pair)
+        ev = eig if vo == opts else arm_eigen(pset, vo, n_modes=1)
+        var_rows.append({"options": label, "rms_u_mm": 1e3 * pm["rms_u_m"], "tip_deviation_peak_mm": 1e3 * pm["tip_deviation_peak_m"],
+                         "elastic_tip_deflection_peak_mm": 1e3 * pm["elastic_tip_deflection_peak_m"],
+                         "first_elastic_mode_joints_free_hz": _first_elastic_hz(ev),
+                         "first_mode_joints_locked_hz": ev["arm_joints_locked_hz"][0]})
+
+    # 7. Claims.
     g1, g2 = link_geometry(pset, 1, opts), link_geometry(pset, 2, opts)
     eb1 = eig["link1"]["cantilever_eb_in_plane_hz"][0]
     eb2 = eig["link2"]["cantilever_eb_in_plane_hz"][0]
@@ -373,7 +391,7 @@ def run(
     }
     claim_rows = claims_table(claims, ours, analytic, reasons)
 
-    # 7. Files.
+    # 8. Files.
     say("writing tables and figures")
     metrics_json = {
         "parameters": {"name": pset.name, "origin": pset.origin, "overrides": pset.overrides},
@@ -392,6 +410,8 @@ def run(
                    "mass_scale": mass_scales, "rms_u_m": rms_vs_mass, "rms_change_at_lowest_mass_pct": rms_change_pct},
         "convergence": conv_rows,
         "reference_check": ref_rows,
+        "option_variants": var_rows,
+        "option_variants_note": _variants_note(var_rows, claims),
         "provenance": provenance_base(),
     }
     metrics_json["flexible"]["wall_time_s"] = base.flexible.provenance["wall_time_s"]
@@ -399,6 +419,7 @@ def run(
     atomic_write_text(out / "claims.csv", _csv_text(claim_rows))
     atomic_write_text(out / "convergence.csv", _csv_text(conv_rows))
     atomic_write_text(out / "reference_check.csv", _csv_text(ref_rows))
+    atomic_write_text(out / "option_variants.csv", _csv_text(var_rows))
     table3 = [
         {"metric": "tip deviation peak |x_f - x_r| [mm]", "rigid": 0.0, "flexible": 1e3 * m["tip_deviation_peak_m"], "premise": "-"},
         {"metric": "elastic tip deflection peak [mm]", "rigid": 0.0, "flexible": 1e3 * m["elastic_tip_deflection_peak_m"], "premise": "tip minus kinematic tip of the flexible arm's own joint angles"},
@@ -453,7 +474,7 @@ def run(
         fig = plots.plot_spectrum({label: (spec_decay.freq_hz, spec_decay.amplitude)},
                                   {label: m["spectrum_peaks_free_decay_hz"]}, f_max_hz=float(spec_decay.freq_hz[-1]))
         plots.save_figure(fig, out, "spectrum_free_decay")
-    fig = plots.plot_parameter_sweep(np.array(e_scales), {"first elastic mode, joints free": np.array(f_vs_e, dtype=float),
+    fig = plots.plot_parameter_sweep(np.array(e_scales), {"first elastic mode, joints free (Craig-Bampton 2)": np.array(f_vs_e, dtype=float),
                                                           "f_ref sqrt(E/E0)": f_ref * np.sqrt(e_scales)},
                                      "E / E0", "frequency [Hz]", title="Fundamental frequency vs stiffness", mark_x=1.0)
     plots.save_figure(fig, out, "freq_vs_e")
@@ -462,6 +483,18 @@ def run(
     plots.save_figure(fig, out, "rms_vs_mass")
     say("done")
     return ArmStudyResult(out, _jsonable(metrics_json), claim_rows, conv_rows)
+
+
+def _variants_note(rows: list[dict[str, Any]], claims: dict[str, dict[str, Any]]) -> str:
+    """Whether any documented option brings the arm near the seed's frequency and deflection."""
+    f_claim = float(claims["peak1_hz"]["value"])
+    d_claim = float(claims["tip_deflection_mm"]["value"])
+    f_low = min(min(r["first_elastic_mode_joints_free_hz"] or math.inf, r["first_mode_joints_locked_hz"] or math.inf) for r in rows)
+    d_high = max(r["elastic_tip_deflection_peak_mm"] for r in rows)
+    near = f_low <= 2 * f_claim or d_high >= 0.5 * d_claim
+    return (f"Lowest elastic frequency over all variants (joints free or locked): {f_low:.1f} Hz (seed: {f_claim:g} Hz); "
+            f"largest elastic tip deflection: {d_high:.3f} mm (seed: {d_claim:g} mm). "
+            + ("A variant comes within a factor of 2 of the seed." if near else "No variant comes within a factor of 2 of either."))
 
 
 def arm_metrics_window_rms(pair: ArmPair) -> float:
