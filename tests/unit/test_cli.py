@@ -79,3 +79,12 @@ def test_failed_run_leaves_no_output(tmp_path, monkeypatch):
 
 def test_studies_are_discovered_through_entry_points():
     assert "arm_rigid_vs_flexible" in discover_studies()
+
+
+def test_impossible_geometry_is_one_line_exit_2(tmp_path):
+    out = tmp_path / "out"
+    proc = _run("arm", "--quick", "--set", "section_long_side_m=0.2", "--out", str(out))
+    assert proc.returncode == 2
+    lines = [l for l in proc.stderr.splitlines() if l.strip() and not l.startswith("[")]
+    assert len(lines) == 1 and "not slender" in lines[0], proc.stderr
+    assert not out.exists()
