@@ -151,3 +151,91 @@ def plot_parameter_sweep(x: np.ndarray, ys: dict[str, np.ndarray], xlabel: str, 
     a.grid(alpha=0.3)
     a.legend(fontsize=8)
     return fig
+
+
+# ----------------------------------------------------------------------------
+# printing colour unit: plate image, predicted print, bounce map
+# ----------------------------------------------------------------------------
+
+
+def plot_plate_and_print(plate_coverage: np.ndarray, print_coverage: np.ndarray, repeat_m: float, width_m: float,
+                         ds_m: float, s_start_m: float = 0.0, lost_mask: np.ndarray | None = None,
+                         stripes_s_m: np.ndarray | None = None, ax=None, title: str = ""):
+    """The plate image (one repeat) beside the predicted print strip.
+
+    Both are drawn with the web direction ``s`` horizontal and the print width
+    ``y`` vertical, ink dark (coverage 1 = black, 0 = white). The strip is shown
+    whole (``v * T`` long) with the repeat boundaries dotted; image area that did
+    not print (``lost_mask``) is overlaid in red, and ``stripes_s_m`` (rows of
+    ``[s_start, s_end)``) are marked along the top edge so that stripes narrower
+    than a screen pixel stay visible.
+
+    Parameters
+    ----------
+    plate_coverage
+        (n_rows, n_cols) plate coverage, rows along ``s`` over one repeat.
+    print_coverage
+        (n_strip, n_cols) printed coverage of the strip, row pitch ``ds_m``, first row at ``s_start_m``.
+    ax
+        Two axes, or None.
+    """
+    from matplotlib.colors import ListedColormap
+
+    plate = np.asarray(plate_coverage, dtype=float)
+    printed = np.asarray(print_coverage, dtype=float)
+    length_m = printed.shape[0] * ds_m
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        ratio = max(length_m, 1e-9) / repeat_m
+        fig = Figure(figsize=(min(4.0 + 2.5 * ratio, 16.0), 3.6), layout="constrained")
+        axs = list(fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.0, min(max(ratio, 1.0), 6.0)]}))
+    else:
+        fig, axs = _axes(ax)
+    a0, a1 = axs[0], axs[1]
+    y0, y1 = -0.5 * width_m, 0.5 * width_m
+    a0.imshow(plate.T, cmap="Greys", vmin=0.0, vmax=1.0, origin="lower", aspect="auto",
+              extent=(0.0, repeat_m, y0, y1), interpolation="antialiased")
+    a0.set_title("plate (one repeat)")
+    a0.set_xlabel("s along the repeat [m]")
+    a0.set_ylabel("y across the print width [m]")
+    s0 = s_start_m
+    a1.imshow(printed.T, cmap="Greys", vmin=0.0, vmax=1.0, origin="lower", aspect="auto",
+              extent=(s0, s0 + length_m, y0, y1), interpolation="antialiased")
+    if lost_mask is not None and np.any(lost_mask):
+        over = np.ma.masked_where(~np.asarray(lost_mask, dtype=bool).T, np.ones(printed.T.shape))
+        a1.imshow(over, cmap=ListedColormap(["tab:red"]), vmin=0, vmax=1, alpha=0.6, origin="lower",
+                  aspect="auto", extent=(s0, s0 + length_m, y0, y1), interpolation="nearest")
+    k_first = int(np.ceil(s0 / repeat_m))
+    for k in range(k_first, int(np.floor((s0 + length_m) / repeat_m)) + 1):
+        a1.axvline(k * repeat_m, color="tab:blue", lw=0.6, ls=":")
+    if stripes_s_m is not None:
+        for sa, sb in np.asarray(stripes_s_m, dtype=float).reshape(-1, 2):
+            a1.axvspan(sa, max(sb, sa + 0.002 * length_m), ymin=0.97, ymax=1.0, color="tab:red", lw=0)
+    a1.set_title(title or "predicted print (white: contact lost)")
+    a1.set_xlabel("s along the web [m] (dotted: repeats)")
+    return fig
+
+
+def plot_bounce_map(time_s: np.ndarray, in_contact: np.ndarray, y_centres_m: np.ndarray,
+                    width_shares_m: np.ndarray, ax=None, title: str = ""):
+    """Contact (white) and contact loss (red) of every nip spring over time."""
+    from matplotlib.colors import ListedColormap
+
+    fig, axs = _axes(ax, figsize=(7.0, 3.2))
+    a = axs[0]
+    t = np.asarray(time_s, dtype=float)
+    lost = ~np.asarray(in_contact, dtype=bool)
+    y = np.asarray(y_centres_m, dtype=float)
+    dy = np.asarray(width_shares_m, dtype=float)
+    t_edges = np.append(t, t[-1] + (t[-1] - t[-2]))
+    y_edges = np.append(y - 0.5 * dy, y[-1] + 0.5 * dy[-1])
+    a.pcolormesh(t_edges, y_edges, lost.T.astype(float), cmap=ListedColormap(["white", "tab:red"]),
+                 vmin=0, vmax=1, shading="flat")
+    a.set_xlabel("time [s]")
+    a.set_ylabel("spring centre y [m]")
+    a.set_title(title or "contact loss per nip spring (red)")
+    return fig
+
+
+__all__ += ["plot_plate_and_print", "plot_bounce_map"]
