@@ -20,7 +20,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 __all__ = ["main", "CliError", "discover_studies", "DEFAULT_REPORT_STUDIES"]
 
-DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible",)
+DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible", "roller_modes")
 
 
 class CliError(Exception):
@@ -55,6 +55,12 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from flexmbs.models.solver import SolveError
 
     errors: list[type[BaseException]] = [CliError, ParameterError, ModelError, SolveError, OutputError]
+    for mod, name in (("flexmbs.models.print_image", "PrintImageError"), ("flexmbs.app.linear", "LinearError"),
+                      ("flexmbs.app.bouncing", "BouncingError"), ("flexmbs.models.beam_theory", "BeamTheoryError")):
+        try:
+            errors.append(getattr(__import__(mod, fromlist=[name]), name))
+        except (ImportError, AttributeError):
+            pass
     try:
         from flexmbs.app.metrics import MetricError
 
@@ -125,6 +131,158 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _unit_params(args: argparse.Namespace):
+    from flexmbs.models.colour_unit import load_colour_unit_params
+    from flexmbs.models.parameters import parse_overrides
+
+    if args.roller != "chain":
+        raise CliError(f"--roller {args.roller}: only 'chain' is available in this version")
+    if args.n_segments < 1:
+        raise CliError(f"--n-segments {args.n_segments}: must be >= 1")
+    return load_colour_unit_params(args.press, args.anilox, args.params, parse_overrides(args.set or []))
+
+
+def _emit(args: argparse.Namespace, payload: dict, name: str, extra_files: dict | None = None) -> None:
+    """Print JSON (--json) or a short text; write OUT/name.json (+ extra files) when --out is given."""
+    import json
+
+    from flexmbs.app.outputs import staged_output_dir
+
+    text = json.dumps(payload, indent=2, default=_json_default)
+    if args.json:
+        print(text)
+    if args.out:
+        with staged_output_dir(Path(args.out), name) as stage:
+            (stage / f"{name}.json").write_text(text)
+            for fname, writer in (extra_files or {}).items():
+                writer(stage / fname)
+        print(f"wrote {Path(args.out).resolve()}", file=sys.stderr)
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    return str(o)
+
+
+def _cmd_modes(args: argparse.Namespace) -> int:
+    from flexmbs.app.colour_unit import modes_summary
+
+    params = _unit_params(args)
+    summary = modes_summary(params, args.n_segments)
+    if not args.json:
+        f = summary["free"]
+        print(f"colour unit modes, rigid-body chain N = {args.n_segments} (Hz; seed 000 measured; Timoshenko FE reference)")
+        for r in ("press", "anilox"):
+            e = f[r]
+            seed = f" seed {'/'.join(f'{v:g}' for v in e['seed_hz'])}" if "seed_hz" in e else ""
+            print(f"  free-free {r:<7} chain {e['chain_hz'][0]:7.1f} {e['chain_hz'][1]:7.1f}   Timoshenko "
+                  f"{e['timoshenko_hz'][0]:7.1f} {e['timoshenko_hz'][1]:7.1f}  {seed}")
+        for r in ("press", "anilox"):
+            e = summary["installed"][r]
+            print(f"  installed {r:<7} chain x {e['chain_x_hz'][0]:7.1f} {e['chain_x_hz'][1]:7.1f}   Timoshenko "
+                  f"{e['timoshenko_x_hz'][0]:7.1f} {e['timoshenko_x_hz'][1]:7.1f}   seed {e['seed_hz'][0]:g}")
+        print("  in contact, x: " + ", ".join(f"{m['freq_hz']:.1f} ({m['phase']})" for m in summary["contact"]["modes_x"])
+              + f"   seed {summary['contact']['seed_hz'][0]:g}")
+    _emit(args, summary, "modes")
+    return 0
+
+
+def _cmd_frf(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from flexmbs.app.colour_unit import unit_frf
+    from flexmbs.app.linear import frf_peaks
+
+    params = _unit_params(args)
+    if not (0 < args.f_min_hz < args.f_max_hz):
+        raise CliError(f"--f-min-hz {args.f_min_hz} / --f-max-hz {args.f_max_hz}: need 0 < f_min < f_max")
+    freq = np.linspace(args.f_min_hz, args.f_max_hz, args.n_freq)
+    res, names = unit_frf(params, args.configuration, args.roller_name, args.n_segments, freq, args.direction)
+    drive = names.index(f"{args.roller_name if args.configuration != 'contact' else 'press'}_{len(names) // (2 if args.configuration == 'contact' else 1) // 2}_{args.direction}")
+    pk = frf_peaks(res, n=4, output=drive)
+    payload = {"configuration": args.configuration, "input": f"{args.roller_name} centre, {args.direction}",
+               "kind": res.kind, "unit": res.unit, "outputs": names, "drive_point_output": names[drive],
+               "drive_point_peaks_hz": pk.freq_hz, "drive_point_peak_magnitudes": pk.magnitude,
+               "freq_hz": res.freq_hz, "magnitude": res.magnitude, "phase_rad": res.phase_rad}
+    if not args.json:
+        print(f"{res.kind} [{res.unit}] {args.configuration}, drive point {names[drive]}: peaks "
+              + ", ".join(f"{f:.1f} Hz ({m:.3g})" for f, m in zip(pk.freq_hz, pk.magnitude)))
+
+    def _csv(path):
+        cols = ["freq_hz"] + [f"{n}_{p}" for n in names for p in ("mag", "phase_rad")]
+        rows = [",".join(cols)]
+        for k, fk in enumerate(res.freq_hz):
+            vals = [f"{fk:.6g}"] + [f"{v:.6g}" for i in range(len(names)) for v in (res.magnitude[i, k], res.phase_rad[i, k])]
+            rows.append(",".join(vals))
+        path.write_text("\n".join(rows) + "\n")
+
+    _emit(args, {k: v for k, v in payload.items() if k not in ("magnitude", "phase_rad", "freq_hz")} | {"csv": "frf.csv"},
+          "frf", {"frf.csv": _csv})
+    return 0
+
+
+def _cmd_print(args: argparse.Namespace) -> int:
+    from flexmbs.app.colour_unit import print_run
+    from flexmbs.models.print_image import default_plate_image, load_plate_image, speed_m_per_s_from_m_min
+
+    params = _unit_params(args)
+    v = speed_m_per_s_from_m_min(args.speed_m_min)
+    rep, width = float(params.unit["plate_repeat_m"]), float(params.unit["print_width_m"])
+    image = load_plate_image(args.image, rep, width) if args.image else default_plate_image(rep, width)
+    if not (args.revolutions > 0):
+        raise CliError(f"--revolutions {args.revolutions}: must be > 0")
+    end = args.revolutions * rep / v
+    run = print_run(params, image, v, end, args.n_segments, args.step_s)
+    st = run.stripes
+    payload = {"speed_m_per_min": args.speed_m_min, "end_time_s": end, "revolutions": args.revolutions,
+               "contact_loss_share": run.loss.loss_share_any, "contact_loss_share_per_spring": run.loss.loss_share,
+               "margin_min": run.loss.margin_min, "static_force_n": run.static_force_n,
+               "min_force_n": run.loss.min_force_n,
+               "stripes": {"image_area_lost_share": st.image_area_lost_share, "stripe_count": st.stripe_count,
+                           "widest_stripe_m": st.widest_stripe_m, "stripes_s_m": st.stripes_s_m},
+               "wall_time_s": run.result.provenance.get("wall_time_s"), "image": image.source}
+    if not args.json:
+        print(f"print at {args.speed_m_min:g} m/min, {args.revolutions:g} revolutions: contact lost "
+              f"{100 * run.loss.loss_share_any:.2f} % of the time, margin {run.loss.margin_min:.2f}, "
+              f"{st.stripe_count} stripes, {100 * st.image_area_lost_share:.2f} % of image area lost")
+
+    def _png(path):
+        from flexmbs.app.plots import plot_plate_and_print, save_figure
+
+        pred = run.predicted
+        fig = plot_plate_and_print(pred.plate_coverage, pred.print_coverage, pred.repeat_m, pred.width_m, pred.ds_m,
+                                   pred.s_start_m, lost_mask=pred.lost_mask, stripes_s_m=run.stripes.stripes_s_m,
+                                   title=f"{args.speed_m_min:g} m/min: {run.stripes.stripe_count} stripes")
+        save_figure(fig, path.parent, path.stem)
+
+    def _forces(path):
+        import numpy as np
+
+        t = run.result.signals["time_s"]
+        f = run.result.signals["nip_force_n"]
+        np.savetxt(path, np.column_stack([t, f]), delimiter=",", header="time_s," + ",".join(f"nip_force_{i}_n" for i in range(f.shape[1])), comments="")
+
+    _emit(args, payload, "print", {"predicted_print.png": _png, "nip_forces.csv": _forces})
+    return 0
+
+
+def _add_unit_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--roller", default="chain", help="roller model: chain (rigid-body chain, default)")
+    p.add_argument("--press", default="roller_press_cylinder", help="press cylinder set or TOML file")
+    p.add_argument("--anilox", default="roller_anilox", help="anilox roll set or TOML file")
+    p.add_argument("--params", default="colour_unit", help="colour unit set (bearings, nip, print) or TOML file")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override: press.KEY, anilox.KEY or a colour-unit KEY (repeatable)")
+    p.add_argument("--n-segments", type=int, default=4, help="rigid body segments per roller body (default 4)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", help="write the result files into this folder")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (for --help and tests)."""
     p = _Parser(prog="flexmbs", description="Exudyn-based flexible multibody studies (colour units, lightweight arms).")
@@ -147,6 +305,28 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--quick", action="store_true", help="quick mode")
     ps.add_argument("--out", required=True, help="output folder")
     ps.set_defaults(func=_cmd_study)
+
+    pm = sub.add_parser("modes", help="colour unit: free-free, installed and in-contact modes beside Timoshenko and the seed")
+    _add_unit_options(pm)
+    pm.set_defaults(func=_cmd_modes)
+
+    pf = sub.add_parser("frf", help="colour unit: drive-point and transfer FRFs (accelerance) from M, K, D")
+    _add_unit_options(pf)
+    pf.add_argument("--configuration", choices=["free", "installed", "contact"], default="contact", help="default contact")
+    pf.add_argument("--roller-name", choices=["press", "anilox"], default="press", help="excited roller (free/installed)")
+    pf.add_argument("--direction", choices=["x", "z"], default="x", help="force and response direction (default x)")
+    pf.add_argument("--f-min-hz", type=float, default=20.0)
+    pf.add_argument("--f-max-hz", type=float, default=400.0)
+    pf.add_argument("--n-freq", type=int, default=1901)
+    pf.set_defaults(func=_cmd_frf)
+
+    pq = sub.add_parser("print", help="colour unit: simulate printing an image at a speed; nip forces, bounce, predicted print")
+    _add_unit_options(pq)
+    pq.add_argument("--speed-m-min", type=float, default=700.0, help="print speed [m/min] (default 700)")
+    pq.add_argument("--image", help="plate image PNG (dark = image); default: the shipped plate image")
+    pq.add_argument("--revolutions", type=float, default=2.0, help="plate revolutions to simulate (default 2)")
+    pq.add_argument("--step-s", type=float, default=1.0e-4, help="time step [s] (default 1e-4)")
+    pq.set_defaults(func=_cmd_print)
 
     pr = sub.add_parser("report", help="run the default studies and write OUT/index.html")
     pr.add_argument("--quick", action="store_true", help="quick mode of every study")

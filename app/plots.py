@@ -239,3 +239,91 @@ def plot_bounce_map(time_s: np.ndarray, in_contact: np.ndarray, y_centres_m: np.
 
 
 __all__ += ["plot_plate_and_print", "plot_bounce_map"]
+
+
+def plot_convergence_loglog(n_values: np.ndarray, errors_pct: dict[str, np.ndarray], ax=None,
+                            reference_slope: float | None = 2.0, xlabel: str = "body segments N",
+                            ylabel: str = "|error| [%]", title: str = ""):
+    """|relative error| vs discretisation size on log-log axes, with a reference slope.
+
+    Parameters
+    ----------
+    n_values
+        Discretisation counts (x axis).
+    errors_pct
+        ``{label: error in percent per n}``; signs are dropped, zeros skipped.
+        Labels containing ``"f2"`` are drawn dashed.
+    reference_slope
+        Draw ``|e| ~ N^-slope`` through the first curve's last point (None: no line).
+    """
+    fig, axs = _axes(ax, figsize=(8.0, 5.5))
+    a = axs[0]
+    n = np.asarray(n_values, dtype=float)
+    markers = ["o", "s", "^", "v", "D", "x", "+", "*"]
+    first = None
+    for k, (label, e) in enumerate(errors_pct.items()):
+        mag = np.abs(np.asarray(e, dtype=float))
+        ok = mag > 0
+        ls = "--" if "f2" in label else "-"
+        a.loglog(n[ok], mag[ok], ls, marker=markers[(k // 2) % len(markers)], color=f"C{(k // 2) % 10}", ms=4, lw=1.1,
+                 label=label)
+        if first is None and ok.any():
+            first = (n[ok][-1], mag[ok][-1])
+    if reference_slope and first is not None:
+        x = np.array([n.min(), n.max()])
+        a.loglog(x, first[1] * (x / first[0]) ** (-reference_slope), ":", color="0.4", lw=1.0,
+                 label=f"slope -{reference_slope:g}")
+    a.set_xlabel(xlabel)
+    a.set_ylabel(ylabel)
+    if title:
+        a.set_title(title)
+    a.grid(alpha=0.3, which="both")
+    a.legend(fontsize=7, ncol=2, loc="lower left")
+    return fig
+
+
+def plot_roller_mode_shapes(y_m: np.ndarray, deflection: np.ndarray, pieces: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+                            marks: dict[str, Sequence[float]] | None = None, mode_labels: Sequence[str] | None = None,
+                            ax=None, title: str = ""):
+    """Bending mode shapes along a roller axis: continuous lines plus piecewise-straight (rigid-body) shapes.
+
+    Parameters
+    ----------
+    y_m, deflection
+        Reference shapes: node positions ``(n,)`` and deflections ``(n, n_modes)`` (one panel per mode).
+    pieces
+        ``{label: (bounds (n_bodies, 2), values (n_bodies, 2, n_modes))}``: each body drawn as a straight piece.
+    marks
+        ``{label: [y, ...]}`` drawn as vertical lines (shoulders, bearings).
+    mode_labels
+        Panel titles.
+    """
+    w = np.atleast_2d(np.asarray(deflection, dtype=float).T).T
+    n_modes = w.shape[1]
+    fig, axs = _axes(ax, n_modes, 1, figsize=(7.5, 2.6 * n_modes + 0.6))
+    styles = ["o-", "s--", "^-."]
+    for j, a in enumerate(axs[:n_modes]):
+        a.plot(y_m, w[:, j], "-", color="k", lw=1.4, label="Timoshenko FE")
+        for k, (label, (bounds, vals)) in enumerate((pieces or {}).items()):
+            b = np.asarray(bounds, dtype=float)
+            v = np.asarray(vals, dtype=float)
+            color = f"C{k}"
+            for i in range(b.shape[0]):
+                a.plot(b[i], v[i, :, j], styles[k % len(styles)], color=color, ms=3, lw=1.2,
+                       label=label if i == 0 else None)
+        for k, (label, ys) in enumerate((marks or {}).items()):
+            for i, y in enumerate(ys):
+                a.axvline(y, color="0.5", lw=0.8, ls=[":", "-."][k % 2], label=label if i == 0 else None)
+        a.axhline(0.0, color="0.8", lw=0.6)
+        a.set_ylabel("deflection [-]")
+        if mode_labels is not None and j < len(mode_labels):
+            a.set_title(mode_labels[j], fontsize=9)
+        a.grid(alpha=0.3)
+    axs[0].legend(fontsize=7, loc="best")
+    axs[n_modes - 1].set_xlabel("axial position y [m]")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+__all__ += ["plot_convergence_loglog", "plot_roller_mode_shapes"]

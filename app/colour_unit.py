@@ -1,0 +1,284 @@
+"""The colour unit above the models: modes, FRFs and print runs.
+
+Configurations (seed 000's three identification steps):
+
+* ``free``: one roller, no bearings (the soft suspension of the measurement is
+  below every bending mode and is left out);
+* ``installed``: one roller on its bearings;
+* ``contact``: both rollers on their bearings, in contact at the infeed, after the
+  static preload at the coverage of t = 0.
+
+Each mode is classified by the displacement of the roller axes at the sensor
+points: direction (``x`` through the nip, ``z`` vertical, or ``other`` for the
+weak axial/torsional restraints), the roller that moves most, and, in contact,
+whether the rollers move in phase or in anti-phase along x.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from flexmbs.app import linear as lin_
+from flexmbs.app.simulate import Result, Scenario, simulate
+from flexmbs.models.base import Model, ModelError
+from flexmbs.models.colour_unit import ColourUnitParams, Excitation, build_colour_unit, nip_forces_now_n
+
+__all__ = ["seed_measured", "modes_summary", "CONFIGURATIONS", "ModeTable", "unit_model", "unit_linear", "unit_modes", "unit_frf", "print_run", "PrintRun"]
+
+CONFIGURATIONS = ("free", "installed", "contact")
+
+EXCLUDE_BELOW_HZ = 50.0
+"""Modes below this are those of the weak axial and torsional restraints the bearings add so that a
+non-rotating roller is not singular (4-40 Hz with the assumed values); they are left out of mode tables."""
+
+
+def unit_model(params: ColourUnitParams, configuration: str, roller: str = "press", n_segments: int = 4,
+               excitation: Excitation | None = None, **kw: Any) -> Model:
+    """Build the colour unit in one of :data:`CONFIGURATIONS` (``roller`` for free/installed)."""
+    if configuration not in CONFIGURATIONS:
+        raise ModelError(f"configuration '{configuration}' is not allowed; allowed: {', '.join(CONFIGURATIONS)}")
+    if configuration == "contact":
+        return build_colour_unit(params.press, params.anilox, params.unit, n_segments=n_segments, excitation=excitation, **kw)
+    return build_colour_unit(params.press, params.anilox, params.unit, n_segments=n_segments, rollers=(roller,),
+                             contact=False, installed=configuration == "installed", excitation=excitation, **kw)
+
+
+def prepare(model: Model, coverage0: np.ndarray | None = None) -> None:
+    """Assemble, set the t = 0 coverage of the nip springs and solve the static preload."""
+    from flexmbs.models.contact import set_coverage
+    from flexmbs.models.linearize import solve_static
+
+    model.mbs.Assemble()
+    springs = model.handles.get("nip_springs") or []
+    if springs:
+        c0 = np.ones(len(springs)) if coverage0 is None else np.asarray(coverage0, dtype=float)
+        set_coverage(model.mbs, springs, c0)
+        solve_static(model)
+
+
+def unit_linear(model: Model, coverage0: np.ndarray | None = None) -> lin_.LinearSystem:
+    """Static preload (in contact), then M, K, D about it."""
+    from flexmbs.models.linearize import linearized_matrices
+
+    prepare(model, coverage0)
+    m, k, d = linearized_matrices(model)
+    return lin_.LinearSystem(m, k, d)
+
+
+@dataclass
+class ModeTable:
+    """Classified modes of one configuration."""
+
+    configuration: str
+    rollers: list[str]
+    freq_hz: np.ndarray
+    damping_ratio: np.ndarray
+    direction: list[str]
+    dominant_roller: list[str]
+    phase: list[str]
+    shapes_x: dict[str, np.ndarray]
+    shapes_z: dict[str, np.ndarray]
+    sensor_y_m: tuple[float, ...]
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def rows(self, direction: str | None = None) -> list[dict[str, Any]]:
+        """One dict per mode (optionally of one direction), for tables and JSON."""
+        out = []
+        for i in range(len(self.freq_hz)):
+            if direction and self.direction[i] != direction:
+                continue
+            out.append({"configuration": self.configuration, "freq_hz": float(self.freq_hz[i]),
+                        "damping_ratio": float(self.damping_ratio[i]), "direction": self.direction[i],
+                        "dominant_roller": self.dominant_roller[i], "phase": self.phase[i]})
+        return out
+
+    def bending(self, direction: str = "x") -> np.ndarray:
+        """Frequencies of the bending modes in ``direction`` (Hz)."""
+        return np.array([f for f, d in zip(self.freq_hz, self.direction) if d == direction])
+
+
+def _point_matrix(model: Model, direction: str) -> dict[str, np.ndarray]:
+    mbs = model.mbs
+    return {r: np.array([ch.point_vector(mbs, y, direction) for y in model.handles["sensor_y_m"]])
+            for r, ch in model.handles["rollers"].items()}
+
+
+def unit_modes(params: ColourUnitParams, configuration: str, roller: str = "press", n_segments: int = 4,
+               n_modes: int = 12, coverage0: np.ndarray | None = None,
+               exclude_below_hz: float = EXCLUDE_BELOW_HZ) -> ModeTable:
+    """Eigenmodes of a configuration, classified (see module docstring)."""
+    t0 = time.perf_counter()
+    model = unit_model(params, configuration, roller, n_segments)
+    lin = unit_linear(model, coverage0)
+    modes = lin_.eigenmodes(lin, n_modes=None, exclude_below_hz=exclude_below_hz)
+    px, pz, py = _point_matrix(model, "x"), _point_matrix(model, "z"), _point_matrix(model, "y")
+    direction, dominant, phase = [], [], []
+    sx: dict[str, list[np.ndarray]] = {r: [] for r in px}
+    sz: dict[str, list[np.ndarray]] = {r: [] for r in px}
+    keep = []
+    for j in range(modes.n_modes):
+        phi = modes.shapes[:, j]
+        nx = {r: px[r] @ phi for r in px}
+        nz = {r: pz[r] @ phi for r in pz}
+        ny = {r: py[r] @ phi for r in py}
+        ex = sum(float(np.sum(v**2)) for v in nx.values())
+        ez = sum(float(np.sum(v**2)) for v in nz.values())
+        ey = sum(float(np.sum(v**2)) for v in ny.values())
+        if max(ex, ez) < 0.5 * max(ey, 1e-300) or max(ex, ez) == 0.0:
+            d = "other"
+        else:
+            d = "x" if ex >= ez else "z"
+        disp = nx if d != "z" else nz
+        amp = {r: float(np.max(np.abs(v))) for r, v in disp.items()}
+        dom = max(amp, key=amp.get)
+        ph = "-"
+        if len(disp) == 2 and d in ("x", "z"):
+            a, b = (float(disp[r][len(disp[r]) // 2]) for r in ("press", "anilox"))
+            small = 0.05 * max(abs(a), abs(b))
+            if abs(a) > small and abs(b) > small:
+                ph = "in-phase" if a * b > 0 else "anti-phase"
+            else:
+                ph = f"{dom} only"
+        direction.append(d)
+        dominant.append(dom)
+        phase.append(ph)
+        for r in px:
+            sx[r].append(nx[r])
+            sz[r].append(nz[r])
+        keep.append(j)
+        if len(keep) >= n_modes:
+            break
+    idx = np.array(keep, dtype=int)
+    return ModeTable(
+        configuration, list(px), modes.freq_hz[idx], modes.damping_ratio[idx], direction, dominant, phase,
+        {r: np.array(v).T for r, v in sx.items()}, {r: np.array(v).T for r, v in sz.items()},
+        tuple(model.handles["sensor_y_m"]),
+        {"wall_time_s": time.perf_counter() - t0, "n_dof": int(lin.mass.shape[0]), "n_segments": n_segments},
+    )
+
+
+def unit_frf(params: ColourUnitParams, configuration: str, roller: str = "press", n_segments: int = 4,
+             freq_hz: np.ndarray | None = None, direction: str = "x", input_roller: str | None = None,
+             input_y_m: float = 0.0, kind: str = "accelerance") -> tuple[lin_.FRF, list[str]]:
+    """Drive-point and transfer FRFs: unit force at ``input_roller`` centre in ``direction``.
+
+    Returns
+    -------
+    (FRF, output names): outputs are the axis points at the sensor positions of each roller.
+    """
+    model = unit_model(params, configuration, roller, n_segments)
+    lin = unit_linear(model)
+    f = np.linspace(20.0, 400.0, 1901) if freq_hz is None else np.asarray(freq_hz, dtype=float)
+    chains = model.handles["rollers"]
+    src = input_roller or (roller if configuration != "contact" else "press")
+    b = chains[src].point_vector(model.mbs, input_y_m, direction)
+    outs, names = [], []
+    for r, ch in chains.items():
+        for i, y in enumerate(model.handles["sensor_y_m"]):
+            outs.append(ch.point_vector(model.mbs, y, direction))
+            names.append(f"{r}_{i}_{direction}")
+    return lin_.frf(lin, b, np.array(outs), f, kind=kind), names
+
+
+@dataclass
+class PrintRun:
+    """A print simulation: the result, the contact loss and the predicted print."""
+
+    result: Result
+    loss: Any
+    predicted: Any
+    stripes: Any
+    static_force_n: np.ndarray
+    speed_m_per_s: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def print_run(params: ColourUnitParams, image: Any, speed_m_per_s: float, end_time_s: float,
+              n_segments: int = 4, step_s: float = 1.0e-4, user_functions: str = "symbolic") -> PrintRun:
+    """Simulate the colour unit printing ``image`` at ``speed_m_per_s`` and predict the print.
+
+    The static preload is solved at the coverage of t = 0, then the dynamics run
+    from that state (generalized-alpha, modified Newton; EXUDYN_NOTES-style
+    settings with a sensible absolute tolerance).
+    """
+    from flexmbs.app.bouncing import contact_loss, predicted_print, stripe_statistics
+    from flexmbs.models.contact import nip_spring_positions_m
+    from flexmbs.models.print_image import coverage_function
+    from flexmbs.models.solver import solver_settings
+
+    if not (speed_m_per_s > 0):
+        raise ModelError(f"print speed {speed_m_per_s} m/s must be > 0")
+    n_springs = int(round(float(params.unit["nip_spring_count"])))
+    y_c, dy = nip_spring_positions_m(float(params.unit["print_width_m"]), n_springs)
+    cov = coverage_function(image, speed_m_per_s, y_c, dy)
+    model = build_colour_unit(params.press, params.anilox, params.unit, n_segments=n_segments,
+                              excitation=Excitation(kind="image", coverage=cov), user_functions=user_functions)
+    c0 = np.asarray(cov(0.0), dtype=float)
+    prepare(model, c0)
+    f_static = nip_forces_now_n(model)
+    settings = solver_settings(step_s=step_s, newton_absolute_tolerance=1e-4, spectral_radius=0.9)
+    res = simulate(model, Scenario("print", end_time_s, f"print at {speed_m_per_s * 60:g} m/min"), settings)
+    t = res.signals["time_s"]
+    cov_t = np.array([cov(tt) for tt in t])
+    loss = contact_loss(t, res.signals["nip_force_n"], coverage=cov_t, static_force_n=f_static)
+    pred = predicted_print(image, t, loss.in_contact, speed_m_per_s, y_c, dy)
+    stats = stripe_statistics(pred, image)
+    return PrintRun(res, loss, pred, stats, f_static, speed_m_per_s, {"coverage_t": cov_t})
+
+
+def seed_measured() -> dict[str, dict[str, Any]]:
+    """Seed 000's measured frequencies (package data ``app/data/seed000_measured.toml``)."""
+    import tomllib
+    from importlib import resources
+
+    text = (resources.files("flexmbs.app") / "data" / "seed000_measured.toml").read_text(encoding="utf-8")
+    return tomllib.loads(text)["measured"]
+
+
+def _pct(a: float | None, b: float | None) -> float | None:
+    return None if a is None or b is None or not b else 100.0 * (a - b) / b
+
+
+def modes_summary(params: ColourUnitParams, n_segments: int = 4) -> dict[str, Any]:
+    """Free-free, installed and in-contact bending frequencies beside the Timoshenko reference and the seed.
+
+    Returns
+    -------
+    dict
+        JSON-serialisable; see the README ("flexmbs modes").
+    """
+    from flexmbs.models.roller_geometry import RollerGeometry
+    from flexmbs.models.timoshenko_fe import roller_beam_modes
+
+    seed = seed_measured()
+    out: dict[str, Any] = {"n_segments": n_segments, "free": {}, "installed": {}, "contact": {}}
+    factor = float(params.unit["bearing_stiffening_factor"])
+    for r, p in (("press", params.press), ("anilox", params.anilox)):
+        geo = RollerGeometry.from_params(p)
+        free = unit_modes(params, "free", r, n_segments)
+        ref = roller_beam_modes(geo, 2).frequencies_hz
+        fx = free.bending("x")[:2]
+        entry = {"chain_hz": [float(v) for v in fx], "timoshenko_hz": [float(v) for v in ref],
+                 "chain_vs_timoshenko_pct": [_pct(a, b) for a, b in zip(fx, ref)]}
+        if r == "press":
+            entry["seed_hz"] = seed["press_free_hz"]["value"]
+            entry["chain_vs_seed_pct"] = [_pct(a, b) for a, b in zip(fx, entry["seed_hz"])]
+        out["free"][r] = entry
+        inst = unit_modes(params, "installed", r, n_segments)
+        k_x = float(params.unit[f"{r}_bearing_stiffness_x_n_per_m"]) * factor
+        k_t = float(params.unit[f"{r}_bearing_tilt_stiffness_n_m_per_rad"]) * factor
+        ref_i = roller_beam_modes(geo, 2, bearing_springs=(k_x, k_t)).frequencies_hz
+        ix = inst.bending("x")[:3]
+        iz = inst.bending("z")[:3]
+        s_key = f"{r}_installed_hz"
+        out["installed"][r] = {"chain_x_hz": [float(v) for v in ix], "chain_z_hz": [float(v) for v in iz],
+                               "timoshenko_x_hz": [float(v) for v in ref_i],
+                               "chain_vs_timoshenko_pct": [_pct(a, b) for a, b in zip(ix, ref_i)],
+                               "seed_hz": seed[s_key]["value"], "chain_vs_seed_pct": _pct(float(ix[0]), seed[s_key]["value"][0])}
+    con = unit_modes(params, "contact", "press", n_segments, n_modes=16)
+    out["contact"] = {"modes_x": con.rows("x")[:4], "modes_z": con.rows("z")[:4], "seed_hz": seed["contact_hz"]["value"]}
+    return out
