@@ -20,7 +20,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 __all__ = ["main", "CliError", "discover_studies", "DEFAULT_REPORT_STUDIES"]
 
-DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible", "roller_modes")
+DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible", "roller_modes", "colour_unit")
 
 
 class CliError(Exception):
@@ -186,7 +186,7 @@ def _cmd_modes(args: argparse.Namespace) -> int:
             e = summary["installed"][r]
             print(f"  installed {r:<7} chain x {e['chain_x_hz'][0]:7.1f} {e['chain_x_hz'][1]:7.1f}   Timoshenko "
                   f"{e['timoshenko_x_hz'][0]:7.1f} {e['timoshenko_x_hz'][1]:7.1f}   seed {e['seed_hz'][0]:g}")
-        print("  in contact, x: " + ", ".join(f"{m['freq_hz']:.1f} ({m['phase']})" for m in summary["contact"]["modes_x"])
+        print("  in contact, x: " + ", ".join(f"{m['freq_hz']:.1f} ({m['phase']}, {m['symmetry']})" for m in summary["contact"]["modes_x"])
               + f"   seed {summary['contact']['seed_hz'][0]:g}")
     _emit(args, summary, "modes")
     return 0

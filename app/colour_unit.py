@@ -80,6 +80,7 @@ class ModeTable:
     direction: list[str]
     dominant_roller: list[str]
     phase: list[str]
+    symmetry: list[str]
     shapes_x: dict[str, np.ndarray]
     shapes_z: dict[str, np.ndarray]
     sensor_y_m: tuple[float, ...]
@@ -93,12 +94,14 @@ class ModeTable:
                 continue
             out.append({"configuration": self.configuration, "freq_hz": float(self.freq_hz[i]),
                         "damping_ratio": float(self.damping_ratio[i]), "direction": self.direction[i],
-                        "dominant_roller": self.dominant_roller[i], "phase": self.phase[i]})
+                        "dominant_roller": self.dominant_roller[i], "phase": self.phase[i],
+                        "symmetry": self.symmetry[i]})
         return out
 
-    def bending(self, direction: str = "x") -> np.ndarray:
-        """Frequencies of the bending modes in ``direction`` (Hz)."""
-        return np.array([f for f, d in zip(self.freq_hz, self.direction) if d == direction])
+    def bending(self, direction: str = "x", symmetry: str | None = None) -> np.ndarray:
+        """Frequencies of the modes in ``direction`` (optionally only symmetric/antisymmetric ones), Hz."""
+        return np.array([f for f, d, s in zip(self.freq_hz, self.direction, self.symmetry)
+                         if d == direction and (symmetry is None or s == symmetry)])
 
 
 def _point_matrix(model: Model, direction: str) -> dict[str, np.ndarray]:
@@ -116,7 +119,7 @@ def unit_modes(params: ColourUnitParams, configuration: str, roller: str = "pres
     lin = unit_linear(model, coverage0)
     modes = lin_.eigenmodes(lin, n_modes=None, exclude_below_hz=exclude_below_hz)
     px, pz, py = _point_matrix(model, "x"), _point_matrix(model, "z"), _point_matrix(model, "y")
-    direction, dominant, phase = [], [], []
+    direction, dominant, phase, symmetry = [], [], [], []
     sx: dict[str, list[np.ndarray]] = {r: [] for r in px}
     sz: dict[str, list[np.ndarray]] = {r: [] for r in px}
     keep = []
@@ -143,6 +146,11 @@ def unit_modes(params: ColourUnitParams, configuration: str, roller: str = "pres
                 ph = "in-phase" if a * b > 0 else "anti-phase"
             else:
                 ph = f"{dom} only"
+        # Symmetric (bounce/bending: the centre moves) or antisymmetric (rocking) about the roller centre.
+        prof = np.concatenate([disp[r] for r in disp])
+        mirror = np.concatenate([disp[r][::-1] for r in disp])
+        sym = float(prof @ mirror) / max(float(prof @ prof), 1e-300)
+        symmetry.append("symmetric" if sym > 0 else "antisymmetric")
         direction.append(d)
         dominant.append(dom)
         phase.append(ph)
@@ -154,7 +162,7 @@ def unit_modes(params: ColourUnitParams, configuration: str, roller: str = "pres
             break
     idx = np.array(keep, dtype=int)
     return ModeTable(
-        configuration, list(px), modes.freq_hz[idx], modes.damping_ratio[idx], direction, dominant, phase,
+        configuration, list(px), modes.freq_hz[idx], modes.damping_ratio[idx], direction, dominant, phase, symmetry,
         {r: np.array(v).T for r, v in sx.items()}, {r: np.array(v).T for r, v in sz.items()},
         tuple(model.handles["sensor_y_m"]),
         {"wall_time_s": time.perf_counter() - t0, "n_dof": int(lin.mass.shape[0]), "n_segments": n_segments},

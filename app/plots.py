@@ -273,6 +273,12 @@ def plot_convergence_loglog(n_values: np.ndarray, errors_pct: dict[str, np.ndarr
         x = np.array([n.min(), n.max()])
         a.loglog(x, first[1] * (x / first[0]) ** (-reference_slope), ":", color="0.4", lw=1.0,
                  label=f"slope -{reference_slope:g}")
+    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
+
+    a.xaxis.set_major_locator(FixedLocator(n))
+    a.xaxis.set_major_formatter(lambda v, _pos: f"{v:g}")
+    a.xaxis.set_minor_locator(NullLocator())
+    a.xaxis.set_minor_formatter(NullFormatter())
     a.set_xlabel(xlabel)
     a.set_ylabel(ylabel)
     if title:

@@ -33,9 +33,9 @@ The roller is modelled non-rotating: a free spin about its axis (and a free
 axial slide) would make the static solve singular (EXUDYN_NOTES), so every
 bearing adds a weak axial and torsional restraint
 (:data:`WEAK_AXIAL_STIFFNESS_N_PER_M`, :data:`WEAK_TORSION_STIFFNESS_N_M_PER_RAD`;
-for the reference press cylinder on two bearings: an axial mode near 6 Hz and a
-torsional one near 20 Hz, far below the bending modes, and uncoupled from
-them for a straight roller). Pass explicit values to model a real axial
+for the reference press cylinder on two bearings: an axial mode at 6.5 Hz and a
+torsional one at 36 Hz, below the bending modes (101 Hz and up on 3e7 N/m) and
+uncoupled from them for a straight roller at rest). Pass explicit values to model a real axial
 location or a drive.
 
 Load-dependent stiffness: :func:`bearing_stiffness_under_load` (pure) gives the

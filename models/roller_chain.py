@@ -625,8 +625,6 @@ def roller_chain_modes(params: ParameterSet, n_segments: int = 4, n: int = 2, pl
     plane
         ``"x"`` or ``"z"``.
     """
-    import exudyn as exu  # noqa: F401  (exudyn must be importable)
-
     if int(n) != n or n < 1:
         raise ModelError(f"n = {n!r}; must be an integer >= 1")
     model = build_roller_free(params, n_segments, journal_bodies, suspension_stiffness_n_per_m,
@@ -634,7 +632,8 @@ def roller_chain_modes(params: ParameterSet, n_segments: int = 4, n: int = 2, pl
     mbs, chain = model.mbs, model.handles["roller"]
     keep = plane_coordinates(mbs, chain, plane)
     n_total = int(mbs.systemData.ODE2Size())
-    constrained = [i for i in range(n_total) if i not in set(keep)]
+    kept = set(keep)
+    constrained = [i for i in range(n_total) if i not in kept]
     freqs = np.sort(np.asarray(mbs.ComputeODE2Eigenvalues(constrainedCoordinates=constrained,
                                                           convert2Frequencies=True)[0]))
     n_el = len(keep) - _RIGID_MODES_PER_PLANE

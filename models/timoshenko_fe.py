@@ -14,8 +14,9 @@ locking, no reduced integration needed). The mass matrix is *consistent*:
 inertia) with the rotation shape functions, integrated by 5-point Gauss
 (exact). Frequencies converge from above. Measured on the reference
 rollers (elements shorter than the section depth, ``phi = 12 EI / (kGA h^2)
->> 1``) the error falls like ``h^2`` (fitted rate 2.0, see the tests);
-for slender elements (``phi -> 0``) it falls faster (Hermite cubics, ``h^4``).
+>> 1``) and on the uniform press tube against the exact Timoshenko
+solution of :mod:`flexmbs.models.beam_theory`, the error falls like
+``h^2`` (fitted rate 2.00 from 8 to 64 elements, see the tests).
 
 Boundary conditions: free-free, or translational and tilting springs at
 given axial positions (bearings). The mesh has a node at every section
