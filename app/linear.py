@@ -74,6 +74,8 @@ FRF_UNITS = {"receptance": "m/N", "mobility": "m/(s*N)", "accelerance": "m/(s^2*
 """Units of the FRF kinds for translational inputs and outputs."""
 
 _KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
+_CHUNK_ELEMENTS = 4096
+"""Pole-term matrix elements evaluated at once by the modal FRF (32 KiB per float temporary)."""
 _MODAL_COND_LIMIT = 1e10
 """Above this condition number of the eigenvector matrix the modal FRF is unreliable (near-defective)."""
 
@@ -560,7 +562,12 @@ def frf(
             bs[nb:] = scipy.linalg.cho_solve(blk.cho, b[blk.index], check_finite=False)
             right = scipy.linalg.lu_solve(blk.lu, bs, check_finite=False)  # V^-1 B
             left = c[:, blk.index] @ blk.vectors[:nb, :]  # C V
-            values += (left * right[None, :]) @ _pole_terms(s, blk.eigenvalues)
+            resid = left * right[None, :]
+            # frequency chunks keep every temporary below glibc's mmap threshold (128 KiB): fresh mmaps cost a
+            # page fault per 4 KiB, which made one 72 x 500 evaluation 5x slower on a VM
+            step = max(8, _CHUNK_ELEMENTS // blk.eigenvalues.size)
+            for j0 in range(0, f.size, step):
+                values[:, j0 : j0 + step] += resid @ _pole_terms(s[j0 : j0 + step], blk.eigenvalues)
     elif method == "direct":
         values = np.empty((c.shape[0], f.size), dtype=complex)
         m, k, d = lin.mass, lin.stiffness, lin.damping

@@ -7,7 +7,7 @@ x and z, tilt 1e5 N*m/rad, light damping; chain damping D = beta K). Acceptance
 the drive point and one transfer point.
 
 Why the hammer test agrees: the response has decayed by the end of the 1 s
-record (slowest excited mode 1/(zeta w) = 0.06 s), so no window is needed; the
+record (slowest excited mode, 101 Hz: 1/(zeta w) = 0.074 s), so no window is needed; the
 time step 5e-5 s keeps the generalized-alpha period error (w h)^2/12 below
 0.2 % up to the 441 Hz mode (at 1e-4 s it is 0.64 % there: the step, not the
 FFT, limits the frequency agreement; see test_step_size_sets_the_frequency_error).

@@ -88,3 +88,41 @@ def test_impossible_geometry_is_one_line_exit_2(tmp_path):
     lines = [l for l in proc.stderr.splitlines() if l.strip() and not l.startswith("[")]
     assert len(lines) == 1 and "not slender" in lines[0], proc.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["print", "--speed-m-min", "0", "--out", "{out}"], "speed"),
+        (["print", "--image", "/no/such.png", "--out", "{out}"], "/no/such.png"),
+        (["modes", "--set", "press.body_inner_diameter_m=0.2", "--out", "{out}"], "inner"),
+        (["modes", "--set", "press_bearing_stiffness_x_n_per_m=-1", "--out", "{out}"], "must be > 0"),
+        (["modes", "--set", "roller.youngs_modulus_pa=1", "--out", "{out}"], "prefix"),
+        (["frf", "--f-min-hz", "500", "--f-max-hz", "100", "--out", "{out}"], "f_min"),
+    ],
+)
+def test_colour_unit_bad_input_is_one_line_exit_2(tmp_path, args, fragment):
+    out = tmp_path / "out"
+    proc = _run(*[a.replace("{out}", str(out)) for a in args])
+    assert proc.returncode == 2, proc.stderr
+    lines = [l for l in proc.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1 and fragment in lines[0], proc.stderr
+    assert not out.exists()
+
+
+def test_modes_json_and_print_outputs(tmp_path):
+    import json
+
+    proc = _run("modes", "--json")
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    f = s["free"]["press"]
+    # Done-when of the colour-unit issue: default N within 2 % of the seed's 173 / 433 Hz, Timoshenko beside.
+    assert f["chain_hz"][0] == pytest.approx(173.0, rel=0.02) and f["chain_hz"][1] == pytest.approx(433.0, rel=0.02)
+    assert f["timoshenko_hz"][0] == pytest.approx(173.0, rel=0.005)
+    out = tmp_path / "p"
+    proc = _run("print", "--speed-m-min", "700", "--revolutions", "1", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    p = json.loads((out / "print.json").read_text())
+    assert {"image_area_lost_share", "stripe_count", "widest_stripe_m"} <= set(p["stripes"])
+    assert (out / "predicted_print.png").stat().st_size > 1000
