@@ -146,6 +146,7 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
         hyp[f"B: anti-phase at 138 Hz (a1 = {e['a1_n_per_m2']:.2g}, no stiffening)"] = ColourUnitParams(
             p.press, p.anilox, p.unit.with_values(nip_a1_n_per_m2=e["a1_n_per_m2"], bearing_stiffening_factor=1.0))
     spectra = {}
+    dominant: dict[str, dict[str, float]] = {}
     for label, q in hyp.items():
         say(f"FRF: {label}")
         res, names = unit_frf(q, "contact", "press", n_segments, np.linspace(60.0, 260.0, 2001), "x")
@@ -153,6 +154,13 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
         i_anilox = names.index(f"anilox_{len(names) // 4}_x")
         spectra[label + " - press"] = (res.freq_hz, res.magnitude[i_press])
         spectra[label + " - anilox (transfer)"] = (res.freq_hz, res.magnitude[i_anilox])
+        # Which peak dominates the press drive point below 160 Hz (where the seed saw one peak)?
+        band = res.freq_hz <= 160.0
+        mag = res.magnitude[i_press][band]
+        k = int(np.argmax(mag))
+        near = np.abs(res.freq_hz[band] - f_contact) <= MATCH_RTOL * f_contact
+        dominant[label[:1]] = {"dominant_peak_hz": float(res.freq_hz[band][k]),
+                               "peak_near_138_over_dominant": float(np.max(mag[near]) / mag[k])}
     if spectra:
         fig = plots.plot_spectrum(spectra, None, f_max_hz=260.0)
         ax = fig.axes[0]
@@ -191,12 +199,21 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
     summary["infeed_check"] = {"rows": infeed_rows, "max_relative_change": spread}
 
     needs_stiffening = not any(e["bearing_stiffening"] == 1.0 for e in explains)
+    summary["press_drive_point_dominant_peak"] = dominant
+    fr_note = ""
+    if "A" in dominant and "B" in dominant:
+        fr_note = (f" At the press drive point (60-160 Hz) hypothesis A's dominant peak is at {dominant['A']['dominant_peak_hz']:.0f} Hz; "
+                   f"B's is at {dominant['B']['dominant_peak_hz']:.0f} Hz, its 138 Hz peak only "
+                   f"{100 * dominant['B']['peak_near_138_over_dominant']:.0f} % of it. If the measured press drive point "
+                   "showed one dominant peak at 138 Hz, that favours A (the seed's explanation); a soft contact would "
+                   "show its in-phase peak near 110 Hz.")
     verdict = (
         f"{len(explains)} of {len(sweep)} combinations put a coupled x mode within 2 % of {f_contact:g} Hz. "
         + ("Without bearing stiffening none does: the seed's explanation is needed in this model. "
            if needs_stiffening else
            "Some do so without any bearing stiffening (the anti-phase mode of a soft contact): the seed's "
-           "explanation is not needed. ")
+           "explanation is not needed to match the frequency. ")
+        + fr_note + " "
         + "To decide, a measurement would have to show (1) the phase between press and anilox at the nip: "
           "in phase (hypothesis A: stiff contact, stiffer bearings) or opposed (B: soft contact); (2) a second "
           "coupled peak: A puts the anti-phase mode far above, B puts the in-phase mode between 103 and 133 Hz; "
