@@ -2,7 +2,7 @@
 
 Commands: ``params`` (list parameters), ``arm`` (the rigid-vs-flexible arm
 study), ``study NAME`` (any registered study), ``report`` (the default studies
-into one HTML page). Every user error ends in one line on stderr and exit
+into one HTML page), ``sweep`` (resumable parameter sweeps). Every user error ends in one line on stderr and exit
 code 2; an output folder is only there when the command finished.
 """
 
@@ -20,7 +20,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 __all__ = ["main", "CliError", "discover_studies", "DEFAULT_REPORT_STUDIES"]
 
-DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible", "roller_modes", "colour_unit", "bouncing")
+DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible", "roller_modes", "colour_unit", "bouncing", "bounce_map")
 
 
 class CliError(Exception):
@@ -271,6 +271,139 @@ def _cmd_print(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    """``flexmbs sweep STUDY --grid KEY=START:STOP:N ... --out DIR``: resumable, one file per case."""
+    from flexmbs.app.sweep import (SweepDefinition, SweepError, SweepInterrupted, parse_grid_spec, run_sweep,
+                                   sweep_function_name)
+    from flexmbs.models.parameters import parse_overrides
+
+    try:
+        function = sweep_function_name(args.study)
+        if not args.grid:
+            raise SweepError("--grid: give at least one KEY=START:STOP:N (or KEY=V1,V2,...)")
+        axes: dict[str, list[float]] = {}
+        for spec in args.grid:
+            key, values = parse_grid_spec(spec)
+            if key in axes:
+                raise SweepError(f"--grid {key}: given twice")
+            axes[key] = values
+        fixed: dict[str, object] = {}
+        for key, raw in parse_overrides(args.set or []).items():
+            try:
+                fixed[key] = float(raw)
+            except ValueError:
+                fixed[key] = raw
+        if args.workers is not None and args.workers < 1:
+            raise SweepError(f"--workers {args.workers}: must be >= 1")
+        if args.scheduler and args.workers:
+            raise SweepError("--workers does not apply to --scheduler (the scheduler's workers are used)")
+        executor = args.scheduler or ("dask-local" if args.local_cluster else "process")
+        definition = SweepDefinition.grid(function, axes, fixed, name=args.study)
+        res = run_sweep(definition, Path(args.out), executor=executor, workers=args.workers,
+                        retry_failed=args.retry_failed)
+    except SweepError as err:
+        raise CliError(str(err)) from None
+    except SweepInterrupted as err:
+        print(f"flexmbs: {err}", file=sys.stderr)
+        return 1
+    print(f"wrote {res.table_path} ({res.n_ok} done, {res.n_failed} failed; {res.n_evaluated} computed now, "
+          f"{res.n_skipped} from an earlier run)")
+    if res.n_failed:
+        print(f"flexmbs: {res.n_failed} case(s) failed (error column of results.csv); --retry-failed runs them again",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+# --- identification (issue 5): synth and identify ------------------------------------------------
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    import json
+
+    from flexmbs.app.measurements import MeasurementError
+    from flexmbs.app.outputs import staged_output_dir
+    from flexmbs.app.virtual_experiment import DEFAULT_TRUTH, NoiseModel, synthesize, write_virtual_experiment
+    from flexmbs.models.colour_unit import load_colour_unit_params
+    from flexmbs.models.parameters import parse_overrides
+
+    params = load_colour_unit_params(args.press, args.anilox, args.params)
+    steps = list(DEFAULT_TRUTH) if args.step == "all" else [args.step]
+    try:
+        truth_over = {k: float(v) for k, v in parse_overrides(args.truth or []).items()}
+    except ValueError:
+        raise CliError(f"--truth {args.truth}: values must be numbers") from None
+    if args.step == "all":
+        stray = [k for k in truth_over if not any(k in DEFAULT_TRUTH[s] for s in steps)]
+        if stray:
+            raise CliError(f"--truth {stray[0]}: with --step all only the steps' parameters ({', '.join(k for s in steps for k in DEFAULT_TRUTH[s])})")
+    if not (args.noise >= 0 and args.noise_floor >= 0):
+        raise CliError("--noise and --noise-floor must be >= 0")
+    sets = {}
+    try:
+        for i, step in enumerate(steps):
+            truth = dict(DEFAULT_TRUTH[step])
+            truth.update({k: v for k, v in truth_over.items() if args.step != "all" or k in truth})
+            sets[step] = synthesize(params, step, truth, args.truth_model if step != "contact" else "chain", args.n_segments,
+                                    noise=NoiseModel(args.noise, args.noise_floor, args.seed + i))
+    except (MeasurementError, ValueError) as err:
+        raise CliError(str(err)) from None
+    with staged_output_dir(Path(args.out), "synth") as stage:
+        files = write_virtual_experiment(stage, sets)
+        summary = {s: {k: v for k, v in ms.metadata.items() if k != "layout"} for s, ms in sets.items()}
+        (stage / "synth.json").write_text(json.dumps({"files": files, "sets": summary}, indent=2, default=_json_default))
+    for s, ms in sets.items():
+        print(f"SYNTHETIC {s}: {len(ms.frfs)} FRFs, truth {ms.metadata['truth_model']}: "
+              + ", ".join(f"{k} = {v:g}" for k, v in ms.metadata["truth"].items()))
+    print(f"wrote {Path(args.out).resolve()}")
+    return 0
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from flexmbs.app.identify import IdentifyError, identify_step, parse_fit, write_identification
+    from flexmbs.app.measurements import MeasurementError, read_layout, read_measurements
+    from flexmbs.app.outputs import MARKER
+    from flexmbs.models.colour_unit import load_colour_unit_params
+    from flexmbs.models.parameters import parse_overrides
+
+    params = load_colour_unit_params(args.press, args.anilox, args.params, parse_overrides(args.set or []))
+    try:
+        kw = {"kind": args.kind, "assume_si": args.assume_si} if not str(args.measured).lower().endswith(".csv") else {}
+        measured = read_measurements(args.measured, **kw)
+        layout = read_layout(args.layout) if args.layout else None
+        fit = parse_fit(args.fit, params) if args.fit else None
+        band = None
+        if args.f_min_hz is not None or args.f_max_hz is not None:
+            from flexmbs.app.identify import STEPS
+
+            lo, hi = STEPS[args.step].band_hz
+            band = (args.f_min_hz if args.f_min_hz is not None else lo, args.f_max_hz if args.f_max_hz is not None else hi)
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise CliError(f"--out {out}: exists and is not a directory")
+        result = identify_step(measured, args.step, params, out, seed=args.seed, population=args.population,
+                               generations=args.generations, fit=fit, band_hz=band, weights=(args.w_mag, args.w_phase),
+                               n_segments=args.n_segments, layout=layout, polish=not args.no_polish, workers=args.workers,
+                               callback=lambda g, f: print(f"  generation {g}: best objective {f:.4g}", file=sys.stderr, flush=True))
+    except (MeasurementError, IdentifyError) as err:
+        raise CliError(str(err)) from None
+    write_identification(result, out)
+    from flexmbs.app.plots import plot_frf_overlay, save_figure
+
+    d = result.drive_frf
+    fig = plot_frf_overlay(d["freq_hz"], {"measured" + (" (SYNTHETIC)" if measured.synthetic else ""): d["measured"],
+                                          "fitted": d["fitted"]}, title=f"{args.step}: drive point {result.info['drive_sensor']}")
+    save_figure(fig, out, f"frf_overlay_{args.step}")
+    (out / MARKER).write_text('{"command": "identify"}')
+    print(f"{result.run_id}: objective {result.objective:.3g} after {result.n_evaluations} evaluations "
+          f"({result.wall_time_s['total']:.1f} s, {1e3 * result.wall_time_s['per_evaluation']:.1f} ms per evaluation)")
+    for row in result.recovered_vs_true():
+        true = "" if row["true"] is None else f"  true {row['true']:.6g}  error {row['error_pct']:+.3f} %"
+        print(f"  {row['parameter']:<40} {row['identified']:.6g}{true}")
+    print(f"wrote {out.resolve()}")
+    return 0
+
+
 def _add_unit_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--roller", default="chain", help="roller model: chain (rigid-body chain, default)")
     p.add_argument("--press", default="roller_press_cylinder", help="press cylinder set or TOML file")
@@ -327,6 +460,57 @@ def build_parser() -> argparse.ArgumentParser:
     pq.add_argument("--revolutions", type=float, default=2.0, help="plate revolutions to simulate (default 2)")
     pq.add_argument("--step-s", type=float, default=1.0e-4, help="time step [s] (default 1e-4)")
     pq.set_defaults(func=_cmd_print)
+
+    pw = sub.add_parser("sweep", help="parameter sweep of a case function, resumable (local pool or Dask)")
+    pw.add_argument("study", help="bounce, contact_modes, arm_f1, arm_rms, or module:function")
+    pw.add_argument("--grid", action="append", metavar="KEY=START:STOP:N",
+                    help="a grid axis (repeatable): START:STOP:N, START:STOP:N:log or V1,V2,...")
+    pw.add_argument("--set", action="append", metavar="KEY=VALUE", help="a fixed argument of every case (repeatable)")
+    where = pw.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask scheduler, tcp://HOST:PORT")
+    where.add_argument("--local-cluster", action="store_true", help="run on a Dask LocalCluster (127.0.0.1, no dashboard)")
+    pw.add_argument("--workers", type=int, help="worker processes of the local pool or cluster (default: CPU count)")
+    pw.add_argument("--retry-failed", action="store_true", help="also run again the cases recorded as failed")
+    pw.add_argument("--out", required=True, help="sweep folder; re-running the same sweep into it resumes")
+    pw.set_defaults(func=_cmd_sweep)
+
+    py = sub.add_parser("synth", help="virtual experiment: SYNTHETIC hammer-test FRFs (UFF 58) with hidden true parameters")
+    py.add_argument("--step", choices=["free", "installed", "contact", "all"], default="installed")
+    py.add_argument("--truth-model", choices=["chain", "timoshenko"], default="chain", help="truth: chain (N = --n-segments) or Timoshenko FE")
+    py.add_argument("--n-segments", type=int, default=16, help="chain segments of the truth (default 16)")
+    py.add_argument("--truth", action="append", metavar="KEY=VALUE", help="hidden true value (press.KEY or colour-unit KEY)")
+    py.add_argument("--noise", type=float, default=0.02, help="relative complex noise (default 0.02)")
+    py.add_argument("--noise-floor", type=float, default=0.005, help="additive noise relative to the median |H| (default 0.005)")
+    py.add_argument("--seed", type=int, default=0, help="noise seed")
+    py.add_argument("--press", default="roller_press_cylinder")
+    py.add_argument("--anilox", default="roller_anilox")
+    py.add_argument("--params", default="colour_unit")
+    py.add_argument("--out", required=True, help="output folder")
+    py.set_defaults(func=_cmd_synth)
+
+    pi = sub.add_parser("identify", help="identify bearing/contact/chain parameters from measured FRFs (GA + Nelder-Mead)")
+    pi.add_argument("--measured", required=True, help="UFF 58 (.uff/.unv) or CSV file")
+    pi.add_argument("--step", choices=["free", "installed", "contact"], default="installed")
+    pi.add_argument("--seed", type=int, default=0)
+    pi.add_argument("--population", type=int, default=24)
+    pi.add_argument("--generations", type=int, default=12)
+    pi.add_argument("--fit", action="append", metavar="NAME=LO:HI[:lin]", help="parameter and bounds (default: the step's)")
+    pi.add_argument("--f-min-hz", type=float)
+    pi.add_argument("--f-max-hz", type=float)
+    pi.add_argument("--w-mag", type=float, default=1.0, help="weight of the log-magnitude error")
+    pi.add_argument("--w-phase", type=float, default=1.0, help="weight of the phase error")
+    pi.add_argument("--n-segments", type=int, default=4)
+    pi.add_argument("--layout", help="measurement layout TOML (default: seed 000's)")
+    pi.add_argument("--kind", choices=["accelerance", "mobility", "receptance"], help="FRF type if the file does not say")
+    pi.add_argument("--assume-si", action="store_true", help="unit labels NONE mean SI")
+    pi.add_argument("--workers", type=int, default=1, help="processes for the GA evaluations")
+    pi.add_argument("--no-polish", action="store_true")
+    pi.add_argument("--press", default="roller_press_cylinder")
+    pi.add_argument("--anilox", default="roller_anilox")
+    pi.add_argument("--params", default="colour_unit", help="starting colour-unit set (earlier steps' result)")
+    pi.add_argument("--set", action="append", metavar="KEY=VALUE")
+    pi.add_argument("--out", required=True, help="run folder (resumed if it holds this run's checkpoint)")
+    pi.set_defaults(func=_cmd_identify)
 
     pr = sub.add_parser("report", help="run the default studies and write OUT/index.html")
     pr.add_argument("--quick", action="store_true", help="quick mode of every study")

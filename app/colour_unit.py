@@ -27,7 +27,7 @@ from flexmbs.app.simulate import Result, Scenario, simulate
 from flexmbs.models.base import Model, ModelError
 from flexmbs.models.colour_unit import ColourUnitParams, Excitation, build_colour_unit, nip_forces_now_n
 
-__all__ = ["seed_measured", "modes_summary", "CONFIGURATIONS", "ModeTable", "unit_model", "unit_linear", "unit_modes", "unit_frf", "print_run", "PrintRun"]
+__all__ = ["seed_measured", "modes_summary", "CONFIGURATIONS", "FORMULATIONS", "ModeTable", "unit_model", "unit_linear", "unit_modes", "unit_frf", "print_run", "PrintRun"]
 
 CONFIGURATIONS = ("free", "installed", "contact")
 
@@ -56,7 +56,11 @@ def prepare(model: Model, coverage0: np.ndarray | None = None) -> None:
     springs = model.handles.get("nip_springs") or []
     if springs:
         c0 = np.ones(len(springs)) if coverage0 is None else np.asarray(coverage0, dtype=float)
-        set_coverage(model.mbs, springs, c0)
+        setter = model.handles.get("set_coverage")  # the linearised unit's coverage channel
+        if setter is not None:
+            setter(c0)
+        else:
+            set_coverage(model.mbs, springs, c0)
         solve_static(model)
 
 
@@ -205,13 +209,21 @@ class PrintRun:
     info: dict[str, Any] = field(default_factory=dict)
 
 
+FORMULATIONS = ("chain", "linearised")
+"""``chain``: the rigid-body chains (:func:`~flexmbs.models.colour_unit.build_colour_unit`);
+``linearised``: one constant-matrix superelement of the same chains with the nonlinear nip
+(:func:`~flexmbs.models.colour_unit_linear.build_colour_unit_linear`, validated against the chain)."""
+
+
 def print_run(params: ColourUnitParams, image: Any, speed_m_per_s: float, end_time_s: float,
-              n_segments: int = 4, step_s: float = 1.0e-4, user_functions: str = "symbolic") -> PrintRun:
+              n_segments: int = 4, step_s: float = 1.0e-4, user_functions: str = "symbolic",
+              formulation: str = "chain") -> PrintRun:
     """Simulate the colour unit printing ``image`` at ``speed_m_per_s`` and predict the print.
 
     The static preload is solved at the coverage of t = 0, then the dynamics run
     from that state (generalized-alpha, modified Newton; EXUDYN_NOTES-style
-    settings with a sensible absolute tolerance).
+    settings with a sensible absolute tolerance). ``formulation``: one of
+    :data:`FORMULATIONS` (``"linearised"`` is several times faster; same outputs).
     """
     from flexmbs.app.bouncing import contact_loss, predicted_print, stripe_statistics
     from flexmbs.models.contact import nip_spring_positions_m
@@ -223,8 +235,14 @@ def print_run(params: ColourUnitParams, image: Any, speed_m_per_s: float, end_ti
     n_springs = int(round(float(params.unit["nip_spring_count"])))
     y_c, dy = nip_spring_positions_m(float(params.unit["print_width_m"]), n_springs)
     cov = coverage_function(image, speed_m_per_s, y_c, dy)
-    model = build_colour_unit(params.press, params.anilox, params.unit, n_segments=n_segments,
-                              excitation=Excitation(kind="image", coverage=cov), user_functions=user_functions)
+    if formulation == "chain":
+        builder = build_colour_unit
+    elif formulation == "linearised":
+        from flexmbs.models.colour_unit_linear import build_colour_unit_linear as builder
+    else:
+        raise ModelError(f"formulation '{formulation}' is not allowed; allowed: {', '.join(FORMULATIONS)}")
+    model = builder(params.press, params.anilox, params.unit, n_segments=n_segments,
+                    excitation=Excitation(kind="image", coverage=cov), user_functions=user_functions)
     c0 = np.asarray(cov(0.0), dtype=float)
     prepare(model, c0)
     f_static = nip_forces_now_n(model)
@@ -235,7 +253,7 @@ def print_run(params: ColourUnitParams, image: Any, speed_m_per_s: float, end_ti
     loss = contact_loss(t, res.signals["nip_force_n"], coverage=cov_t, static_force_n=f_static)
     pred = predicted_print(image, t, loss.in_contact, speed_m_per_s, y_c, dy)
     stats = stripe_statistics(pred, image)
-    return PrintRun(res, loss, pred, stats, f_static, speed_m_per_s, {"coverage_t": cov_t})
+    return PrintRun(res, loss, pred, stats, f_static, speed_m_per_s, {"coverage_t": cov_t, "formulation": formulation})
 
 
 def seed_measured() -> dict[str, dict[str, Any]]:

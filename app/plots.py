@@ -333,3 +333,24 @@ def plot_roller_mode_shapes(y_m: np.ndarray, deflection: np.ndarray, pieces: dic
 
 
 __all__ += ["plot_convergence_loglog", "plot_roller_mode_shapes"]
+
+
+def plot_frf_overlay(freq_hz: np.ndarray, curves: dict[str, np.ndarray], ax=None, title: str = "",
+                     unit: str = "m/(s^2*N)"):
+    """Magnitude (log) and phase of complex FRFs on one frequency axis (e.g. measured vs fitted).
+
+    ``ax``: None, or a pair of axes (magnitude, phase). Returns the figure.
+    """
+    fig, axes = _axes(ax, nrows=2, figsize=(7.0, 5.0))
+    am, ap = axes[0], axes[1]
+    for i, (label, h) in enumerate(curves.items()):
+        style = {"lw": 1.0} if i == 0 else {"lw": 1.4, "ls": "--"}
+        am.semilogy(freq_hz, np.abs(h), label=label, **style)
+        ap.plot(freq_hz, (np.degrees(np.angle(h)) + 90.0) % 360.0 - 90.0, label=label, **style)
+    am.set_ylabel(f"|H| [{unit}]")
+    ap.set_ylabel("phase [deg, -90..270]")
+    ap.set_xlabel("frequency [Hz]")
+    am.legend(loc="best", fontsize=8)
+    if title:
+        am.set_title(title)
+    return fig

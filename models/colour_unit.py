@@ -193,16 +193,19 @@ def build_colour_unit(
     nip_objects: list[int] = []
     if contact:
         y_c, dy = nip_spring_positions_m(float(unit["print_width_m"]), n_springs)
+        laws: dict[float, Any] = {}  # one recorded law per distinct width share (all equal by default): it holds no state
         for i, (y, share) in enumerate(zip(y_c, dy)):
             m_p = chains["press"].marker_at(mbs, float(y))
             m_a = chains["anilox"].marker_at(mbs, float(y))
-            law_i = nip_spring_user_function(mbs, float(unit["nip_a1_n_per_m2"]), float(unit["nip_a2_n_per_m3"]),
-                                             float(unit["nip_a3_n_per_m4"]), float(unit["nip_damping_n_s_per_m2"]),
-                                             float(share), mode=user_functions)
+            law_i = laws.get(float(share))
+            if law_i is None:
+                law_i = laws[float(share)] = nip_spring_user_function(
+                    mbs, float(unit["nip_a1_n_per_m2"]), float(unit["nip_a2_n_per_m3"]), float(unit["nip_a3_n_per_m4"]),
+                    float(unit["nip_damping_n_s_per_m2"]), float(share), mode=user_functions)
+                keep_alive.append(law_i)
             obj = mbs.AddObject(eii.ObjectConnectorSpringDamper(
                 markerNumbers=[m_p, m_a], referenceLength=r_p + r_a, stiffness=1.0, damping=0.0,
                 springForceUserFunction=law_i, visualization=eii.VObjectConnectorSpringDamper(show=False)))
-            keep_alive.append(law_i)
             nip_objects.append(obj)
             sensors[f"nip_force_{i}"] = mbs.AddSensor(eii.SensorObject(objectNumber=obj, storeInternal=True,
                                                                       outputVariableType=exu.OutputVariableType.Force))
@@ -279,7 +282,7 @@ def nip_forces_now_n(model: Model) -> np.ndarray:
     """Compressive force of each nip spring in the current state (after a static solve), N."""
     import exudyn as exu
 
-    return np.array([max(-float(model.mbs.GetObjectOutput(o, exu.OutputVariableType.Force)[0]), 0.0)
+    return np.array([max(-float(np.atleast_1d(model.mbs.GetObjectOutput(o, exu.OutputVariableType.Force))[0]), 0.0)
                      for o in model.handles.get("nip_springs", [])])
 
 

@@ -14,7 +14,10 @@ import numpy as np
 
 from flexmbs.models.base import Model, ModelError
 
-__all__ = ["SolverSettings", "solver_settings", "exudyn_settings", "solve_dynamic", "SolveError"]
+__all__ = ["SolverSettings", "solver_settings", "exudyn_settings", "solve_dynamic", "SolveError", "LINEAR_SOLVERS"]
+
+LINEAR_SOLVERS = {"dense": "EXUdense", "sparse": "EigenSparse"}
+"""``SolverSettings.linear_solver`` -> Exudyn ``LinearSolverType`` (``simulationSettings.linearSolver.solverType``)."""
 
 
 class SolveError(RuntimeError):
@@ -41,6 +44,9 @@ class SolverSettings:
         axial stiffness leaves a residual noise of about 1e-7 N, so 1e-8 stalls.
     modified_newton
         Keep the Jacobian over steps (fast); ``max_modified_newton_iterations`` caps it.
+    linear_solver
+        ``"dense"`` (Exudyn's ``EXUdense``, default) or ``"sparse"`` (``EigenSparse``:
+        pays off for large banded systems, e.g. long roller chains).
     """
 
     step_s: float = 2.0e-4
@@ -51,6 +57,7 @@ class SolverSettings:
     newton_absolute_tolerance: float = 1.0e-6
     modified_newton: bool = True
     max_modified_newton_iterations: int = 2
+    linear_solver: str = "dense"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -76,6 +83,8 @@ def solver_settings(**changes: object) -> SolverSettings:
         raise ModelError(f"solver setting step_s = {s.step_s} must be > 0")
     if s.method not in ("generalized_alpha", "rk44"):
         raise ModelError(f"solver setting method = '{s.method}'; allowed: generalized_alpha, rk44")
+    if s.linear_solver not in LINEAR_SOLVERS:
+        raise ModelError(f"solver setting linear_solver = '{s.linear_solver}'; allowed: {', '.join(LINEAR_SOLVERS)}")
     if not (0.0 <= s.spectral_radius <= 1.0):
         raise ModelError(f"solver setting spectral_radius = {s.spectral_radius} must be in [0, 1]")
     return s
@@ -99,6 +108,7 @@ def exudyn_settings(settings: SolverSettings, end_time_s: float):
     ti.newton.maxModifiedNewtonIterations = settings.max_modified_newton_iterations
     ti.generalizedAlpha.spectralRadius = settings.spectral_radius
     ti.generalizedAlpha.computeInitialAccelerations = True
+    ss.linearSolver.solverType = getattr(exu.LinearSolverType, LINEAR_SOLVERS[settings.linear_solver])
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = settings.step_s
     ss.show.computationTime = False

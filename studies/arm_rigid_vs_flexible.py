@@ -38,6 +38,7 @@ from flexmbs.app.arm import HIGHPASS_CUTOFF_HZ, ArmPair, arm_eigen, arm_metrics,
 from flexmbs.app.progress import silent
 from flexmbs.app.report import ReportItem
 from flexmbs.app.simulate import atomic_write_text, provenance_base
+from flexmbs.app.sweep import SweepDefinition, run_sweep, sweep_executor
 from flexmbs.models.arm_common import ArmOptions, link_geometry
 from flexmbs.models.parameters import ParameterSet, load_parameter_set
 from flexmbs.models.solver import solver_settings
@@ -188,6 +189,8 @@ def run(
     overrides: dict[str, Any] | None = None,
     progress: Callable[[str], None] | None = None,
     options: ArmOptions | None = None,
+    executor: Any = None,
+    workers: int | None = None,
 ) -> ArmStudyResult:
     """Run the study and write its files into ``out_dir``.
 
@@ -203,6 +206,10 @@ def run(
         Callback taking one message per step.
     options
         :class:`ArmOptions` (defaults: 10 mm side in plane, gravity in plane, hanging).
+    executor, workers
+        Where the E and density sweeps run (:func:`flexmbs.app.sweep.run_sweep`). Default: a local process
+        pool; in quick mode this process (``"serial"``), as its few cheap cases cost less than starting
+        workers that import Exudyn and netgen.
 
     Returns
     -------
@@ -229,26 +236,34 @@ def run(
     eig_cb = arm_eigen(pset, opts, n_modes=2, interface="craig_bampton")
 
     # 2. Figure 4a: fundamental frequency vs E scale (eigen-analysis, joints free, converged Craig-Bampton basis).
+    # Both sweeps run through flexmbs.app.sweep (each case builds its own model in a worker); case files
+    # are kept in OUT/sweeps/.
     e_scales = [0.7, 1.0, 1.3] if quick else [0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3]
-    f_vs_e = []
-    for s in e_scales:
-        say(f"eigenfrequency at E x {s:g}")
-        p_s = pset.with_values(source=f"study: E x {s:g}", youngs_modulus_pa=float(pset["youngs_modulus_pa"]) * s)
-        f_vs_e.append(_first_elastic_hz(arm_eigen(p_s, opts, n_modes=2, interface="craig_bampton")))
+    mass_scales = [0.7, 1.0] if quick else [0.5, 0.7, 0.85, 1.0, 1.15, 1.3]
+    e_def = SweepDefinition.grid("flexmbs.app.sweep_cases:arm_f1_case", {"e_scale": e_scales},
+                                 {"params": pset, "options": opts, "n_modes": 2, "interface": "craig_bampton"},
+                                 name="arm: first elastic frequency vs E")
+    # 3. Figure 4b: RMS of u over [t1, t2] vs mass ratio (density scaled, geometry fixed); x 1 is the base run.
+    m_run = [s for s in mass_scales if s != 1.0]
+    m_def = SweepDefinition.grid("flexmbs.app.sweep_cases:arm_rms_case", {"density_scale": m_run},
+                                 {"params": pset, "options": opts, "settings": settings, "n_modes": 1,
+                                  "end_time_s": max(t2, t1 + float(pset["fft_window_s"])) + 0.5},
+                                 name="arm: RMS tip vibration vs density")
+    say(f"eigenfrequency at E x {', '.join(f'{s:g}' for s in e_scales)}; rigid and flexible arm to t2 at density x "
+        f"{', '.join(f'{s:g}' for s in m_run)}")
+    if executor is None and quick:
+        executor = "serial"
+    with sweep_executor(executor, workers) as ex:
+        e_res = run_sweep(e_def, out / "sweeps" / "e_scale", executor=ex, progress=say, progress_interval_s=30.0)
+        m_res = run_sweep(m_def, out / "sweeps" / "density_scale", executor=ex, progress=say, progress_interval_s=30.0)
+    for res in (e_res, m_res):
+        if res.n_failed:
+            raise RuntimeError(f"{res.definition.name}: {res.n_failed} case(s) failed: {next(iter(res.errors().values()))}")
+    f_vs_e = e_res.value("f1_hz", None)
     f_ref = f_vs_e[e_scales.index(1.0)]
     f1_change_pct = _pct(f_vs_e[0], f_ref)
-
-    # 3. Figure 4b: RMS of u over [t1, t2] vs mass ratio (density scaled, geometry fixed).
-    mass_scales = [0.7, 1.0] if quick else [0.5, 0.7, 0.85, 1.0, 1.15, 1.3]
-    rms_vs_mass = []
-    for s in mass_scales:
-        say(f"rigid and flexible arm to t2 at density x {s:g}")
-        if s == 1.0:
-            rms_vs_mass.append(m["rms_u_m"])
-            continue
-        p_s = pset.with_values(source=f"study: density x {s:g}", density_kg_per_m3=float(pset["density_kg_per_m3"]) * s)
-        pair = simulate_arm_pair(p_s, n_modes=1, options=opts, settings=settings, end_time_s=max(t2, t1 + float(pset["fft_window_s"])) + 0.5)
-        rms_vs_mass.append(arm_metrics_window_rms(pair))
+    rms_by_scale = dict(zip(m_run, m_res.value("rms_u_m")))
+    rms_vs_mass = [m["rms_u_m"] if s == 1.0 else rms_by_scale[s] for s in mass_scales]
     rms_change_pct = _pct(rms_vs_mass[0], rms_vs_mass[mass_scales.index(1.0)])
 
     # 4. Convergence, reported as percent change of key metrics.
