@@ -237,7 +237,7 @@ def _cmd_print(args: argparse.Namespace) -> int:
     if not (args.revolutions > 0):
         raise CliError(f"--revolutions {args.revolutions}: must be > 0")
     end = args.revolutions * rep / v
-    run = print_run(params, image, v, end, args.n_segments, args.step_s)
+    run = print_run(params, image, v, end, args.n_segments, args.step_s, formulation=args.formulation)
     st = run.stripes
     payload = {"speed_m_per_min": args.speed_m_min, "end_time_s": end, "revolutions": args.revolutions,
                "contact_loss_share": run.loss.loss_share_any, "contact_loss_share_per_spring": run.loss.loss_share,
@@ -459,6 +459,9 @@ def build_parser() -> argparse.ArgumentParser:
     pq.add_argument("--image", help="plate image PNG (dark = image); default: the shipped plate image")
     pq.add_argument("--revolutions", type=float, default=2.0, help="plate revolutions to simulate (default 2)")
     pq.add_argument("--step-s", type=float, default=1.0e-4, help="time step [s] (default 1e-4)")
+    pq.add_argument("--formulation", choices=["chain", "linearised"], default="chain",
+                    help="chain (default) or linearised: the chain's M, K, D about the reference with the nip as "
+                         "coordinate springs (validated to 1e-6 against the chain, about 7x faster)")
     pq.set_defaults(func=_cmd_print)
 
     pw = sub.add_parser("sweep", help="parameter sweep of a case function, resumable (local pool or Dask)")

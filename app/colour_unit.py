@@ -246,7 +246,8 @@ def print_run(params: ColourUnitParams, image: Any, speed_m_per_s: float, end_ti
     c0 = np.asarray(cov(0.0), dtype=float)
     prepare(model, c0)
     f_static = nip_forces_now_n(model)
-    settings = solver_settings(step_s=step_s, newton_absolute_tolerance=1e-4, spectral_radius=0.9)
+    # Sparse LU: faster than dense already at N = 4 and linear in N (bench/colour_unit.py: slope 0.71 vs 1.51).
+    settings = solver_settings(step_s=step_s, newton_absolute_tolerance=1e-4, spectral_radius=0.9, linear_solver="sparse")
     res = simulate(model, Scenario("print", end_time_s, f"print at {speed_m_per_s * 60:g} m/min"), settings)
     t = res.signals["time_s"]
     cov_t = np.array([cov(tt) for tt in t])

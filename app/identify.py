@@ -20,25 +20,41 @@ finished generation and gives the same result as an uninterrupted one. Then
 Nelder-Mead (scipy, bounded) from the best individual.
 
 Steps (:data:`STEPS`, seed 000's procedure): ``free`` (free-free press roller:
-chain damping beta and Young's modulus as the chain's stiffness scaling),
-``installed`` (press bearing stiffness and damping in x), ``contact`` (contact
-stiffness a1 and the bearing stiffening factor; a2, a3 are not identifiable at
-one preload, DESIGN.md). The result is a parameter set whose identified values
-carry the source ``"identified: <run id>"``.
+chain damping beta and Young's modulus as the chain's stiffness scaling; the
+inertia of the outer (journal) bodies is *not* fitted: the model takes every
+body's mass and inertia exactly from the roller geometry and exposes no inertia
+parameter, so the seed's ~15 % inertia correction has no counterpart here),
+``installed`` / ``installed_z`` (press bearing stiffness and damping in x / in
+z, each from its own drive point), ``contact`` (contact stiffness a1 and the
+bearing stiffening factor; at one preload a1 is the *tangent* stiffness and
+a2, a3 are not identifiable, DESIGN.md), ``contact_infeeds`` (a1, a2, a3 from
+drive-point FRFs at several infeeds, one objective summed over them, the
+bearing stiffening held at the ``contact`` result). :func:`identify_all` runs
+them in order, each step starting from the previous step's identified set, and
+tests the two coupled-mode hypotheses of the colour-unit study (A: bearings
+stiffened x 1.5, B: no stiffening; a1 fitted under each) against the contact
+data. Every result is a parameter set whose identified values carry the
+source ``"identified: <run id>"``.
+
+Parallel evaluations go through :func:`flexmbs.app.sweep.sweep_executor` (a
+local spawn process pool by default, or any executor / Dask client): the
+objective is a pure function of the trial vector and results are gathered in
+order, so a parallel run gives bit-identical results to a serial one.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import io
 import json
 import math
 import time
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -117,11 +133,29 @@ STEPS: dict[str, StepSpec] = {
         FitParameter("press_bearing_stiffness_x_n_per_m", 5.0e6, 2.0e8),
         FitParameter("press_bearing_damping_x_n_s_per_m", 2.0e2, 3.0e4),
     ), "press cylinder on its bearings: radial bearing stiffness and damping in x (per end)"),
+    "installed_z": StepSpec("installed", "z", (40.0, 300.0), (
+        FitParameter("press_bearing_stiffness_z_n_per_m", 5.0e6, 2.0e8),
+        FitParameter("press_bearing_damping_z_n_s_per_m", 2.0e2, 3.0e4),
+    ), "press cylinder on its bearings: radial bearing stiffness and damping in z (per end)"),
     "contact": StepSpec("contact", "x", (60.0, 300.0), (
         FitParameter("nip_a1_n_per_m2", 1.0e6, 1.0e8),
         FitParameter("bearing_stiffening_factor", 0.8, 2.0, log=False),
     ), "both rollers in contact: contact stiffness a1 (tangent) and bearing stiffening"),
+    "contact_infeeds": StepSpec("contact", "x", (60.0, 300.0), (
+        FitParameter("nip_a1_n_per_m2", 1.0e6, 1.0e8),
+        FitParameter("nip_a2_n_per_m3", -1.0e11, 4.0e11, log=False),
+        FitParameter("nip_a3_n_per_m4", -2.0e15, 6.0e15, log=False),
+    ), "in contact at several infeeds: contact law a1, a2, a3 (bearing stiffening held)"),
 }
+"""The identification steps. ``contact_infeeds`` takes a sequence of measurements, one per infeed."""
+
+HYPOTHESES: dict[str, float] = {"A": 1.5, "B": 1.0}
+"""Coupled-mode hypotheses of the colour-unit study: bearing stiffening factor held, a1 fitted.
+A: the 138 Hz peak is the in-phase mode of a stiff contact on bearings stiffened x 1.5 (seed 000);
+B: it is the anti-phase mode of a soft contact, no stiffening."""
+
+PROCEDURE = ("free", "installed", "installed_z", "contact", "contact_infeeds")
+"""Order of :func:`identify_all`; each step starts from the previous step's identified set."""
 
 
 def _split(key: str) -> tuple[str, str]:
@@ -222,6 +256,29 @@ class Problem:
         return frf_error(h, self.measured, self.weights)
 
 
+@dataclass
+class MultiProblem:
+    """The sum of several drive-point objectives with shared fit parameters (one per infeed).
+
+    ``J = mean_k J_k``; the attributes of a single :class:`Problem` (sensor, band,
+    measured FRF) are those of the first part, for files and plots.
+    """
+
+    parts: tuple[Problem, ...]
+    labels: tuple[str, ...]
+
+    def __getattr__(self, name: str) -> Any:
+        if name in ("parts", "labels") or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.parts[0], name)
+
+    def physical(self, u: np.ndarray) -> dict[str, float]:
+        return self.parts[0].physical(u)
+
+    def objective(self, u: np.ndarray) -> float:
+        return float(np.mean([p.objective(u) for p in self.parts]))
+
+
 def model_frf(params: ColourUnitParams, configuration: str, n_segments: int, freq_hz: np.ndarray,
               direction: str = "x") -> tuple[np.ndarray, list[str]]:
     """Accelerance from a unit force at the press centre to every sensor point (outputs ``{roller}_{i}_{dir}``).
@@ -262,36 +319,79 @@ def frf_error(model: np.ndarray, measured: np.ndarray, weights: tuple[float, flo
     return float(weights[0] * np.mean(lr.real ** 2) + weights[1] * np.mean(lr.imag ** 2))
 
 
-_WORKER_PROBLEM: Problem | None = None
+def _eval_chunk(problem: Problem | MultiProblem, units: list[np.ndarray]) -> list[float]:
+    """Objective of each trial vector (runs in a worker of the sweep executor)."""
+    return [problem.objective(u) for u in units]
 
 
-def _init_worker(problem: Problem) -> None:
-    global _WORKER_PROBLEM
-    _WORKER_PROBLEM = problem
+@contextlib.contextmanager
+def evaluation_executor(workers: int = 1, executor: Any = None) -> Iterator[Executor | None]:
+    """Where the GA evaluations run: None (this process) or a ``concurrent.futures.Executor``.
 
-
-def _eval_in_worker(u: np.ndarray) -> float:
-    assert _WORKER_PROBLEM is not None
-    return _WORKER_PROBLEM.objective(u)
-
-
-def make_executor(problem: Problem, workers: int) -> Executor | None:
-    """A local process pool with the problem preloaded (None: evaluate in this process).
-
-    The one place to swap in the sweep executor (``flexmbs.app.sweep``) when it exists.
+    ``executor`` as for :func:`flexmbs.app.sweep.run_sweep` (``"process"``, ``"dask-local"``,
+    ``tcp://...``, an Executor, a Dask client, or what :func:`~flexmbs.app.sweep.sweep_executor`
+    yields); None with ``workers > 1``: a local spawn process pool of ``workers`` processes,
+    BLAS pinned to one thread (:func:`~flexmbs.app.sweep.sweep_executor`). Started once and
+    reused by every step of :func:`identify_all`.
     """
-    if workers <= 1:
-        return None
-    return ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(problem,))
+    if executor is None and int(workers) <= 1:
+        yield None
+        return
+    if isinstance(executor, Executor):
+        yield executor
+        return
+    from flexmbs.app.sweep import sweep_executor
+
+    with sweep_executor(executor if executor is not None else "process", workers=int(workers) if workers else None) as shared:
+        backend = getattr(shared, "backend", None)
+        yield backend.executor if backend is not None else shared
 
 
-def _evaluate(problem: Problem, units: np.ndarray, executor: Executor | None) -> np.ndarray:
+def _evaluate(problem: Problem | MultiProblem, units: np.ndarray, executor: Executor | None) -> np.ndarray:
+    """Objectives of ``units`` in order (identical serial or parallel: each is a pure function of u)."""
     if len(units) == 0:
         return np.zeros(0)
     if executor is None:
         return np.array([problem.objective(u) for u in units])
-    chunk = max(1, len(units) // 8)
-    return np.array(list(executor.map(_eval_in_worker, list(units), chunksize=chunk)))
+    n_chunks = max(1, min(len(units), 2 * max(int(getattr(executor, "_max_workers", 2) or 2), 1)))
+    chunks = [list(c) for c in np.array_split(np.asarray(units), n_chunks) if len(c)]
+    futures = [executor.submit(_eval_chunk, problem, c) for c in chunks]
+    return np.array([v for f in futures for v in f.result()], dtype=float)
+
+
+def measurement_infeed_m(measured: MeasurementSet) -> float:
+    """The infeed of a contact measurement: ``metadata["infeed_m"]`` (sidecar) or ``..._infeed_<X>um...`` in its name."""
+    import re
+
+    v = measured.metadata.get("infeed_m")
+    if v is not None:
+        return float(v)
+    m = re.search(r"infeed[_-]?([0-9]+(?:\.[0-9]*)?)\s*um", str(measured.source))
+    if m:
+        return float(m.group(1)) * 1e-6
+    raise IdentifyError(f"{measured.source}: infeed unknown; name the file ..._infeed_<X>um.uff or give infeed_m in its sidecar")
+
+
+def make_multi_problem(measured: Sequence[MeasurementSet], step: str, params: ColourUnitParams, **kw: Any
+                       ) -> tuple[MultiProblem, MeasuredFRF]:
+    """One :class:`Problem` per measurement (each at its own infeed, ``nip_infeed_m``), averaged."""
+    if len(measured) < 2:
+        raise IdentifyError(f"step {step}: needs drive-point FRFs at >= 2 infeeds, got {len(measured)}")
+    parts, labels, drive = [], [], None
+    infeeds = [measurement_infeed_m(ms) for ms in measured]
+    if len(set(infeeds)) != len(infeeds):
+        raise IdentifyError(f"step {step}: two measurements at the same infeed ({infeeds})")
+    n_fit = len(kw.get("fit") or STEPS[step].parameters)
+    if len(measured) < n_fit:
+        raise IdentifyError(f"step {step}: {n_fit} contact-law coefficients need FRFs at >= {n_fit} infeeds, got {len(measured)}")
+    for ms, d in zip(measured, infeeds):
+        q = with_values(params, {"nip_infeed_m": d}, f"test condition of {ms.source}")
+        prob, dr = make_problem(ms, step, q, **kw)
+        parts.append(prob)
+        labels.append(f"infeed {1e6 * d:g} um")
+        drive = drive or dr
+    assert drive is not None
+    return MultiProblem(tuple(parts), tuple(labels)), drive
 
 
 def make_problem(measured: MeasurementSet, step: str, params: ColourUnitParams, *,
@@ -356,6 +456,8 @@ class IdentificationResult:
     info: dict[str, Any] = field(default_factory=dict)
     drive_frf: dict[str, np.ndarray] = field(default_factory=dict)
     """``freq_hz``, ``measured``, ``fitted`` (complex accelerance at the drive point, in the band)."""
+    drive_frfs: list[dict[str, Any]] = field(default_factory=list)
+    """One ``drive_frf`` per fitted measurement (several for ``contact_infeeds``), with ``label`` and ``objective``."""
 
     def recovered_vs_true(self) -> list[dict[str, Any]]:
         rows = []
@@ -452,20 +554,23 @@ def _append(path: Path, text: str) -> None:
         fh.flush()
 
 
-def identify_step(measured: MeasurementSet, step: str, params: ColourUnitParams, run_dir: str | Path, *,
+def identify_step(measured: MeasurementSet | Sequence[MeasurementSet], step: str, params: ColourUnitParams,
+                  run_dir: str | Path, *,
                   seed: int = 0, population: int = 24, generations: int = 12, n_elite: int = 2,
                   fit: Sequence[FitParameter] | None = None, band_hz: tuple[float, float] | None = None,
                   weights: tuple[float, float] = (1.0, 1.0), n_segments: int = 4, layout: Layout | None = None,
-                  polish: bool = True, polish_maxfev: int = 300, workers: int = 1,
+                  polish: bool = True, polish_maxfev: int = 300, workers: int = 1, executor: Any = None,
                   callback: Callable[[int, float], None] | None = None) -> IdentificationResult:
     """Identify one step's parameters from the drive-point FRF of ``measured`` (module docstring).
 
     Parameters
     ----------
     measured
-        The measurement (its drive point in the step's direction is fitted).
+        The measurement (its drive point in the step's direction is fitted); for
+        ``contact_infeeds`` a sequence of contact measurements, one per infeed
+        (:func:`measurement_infeed_m`).
     step
-        ``free``, ``installed`` or ``contact`` (:data:`STEPS`).
+        ``free``, ``installed``, ``installed_z``, ``contact`` or ``contact_infeeds`` (:data:`STEPS`).
     params
         Starting parameters (earlier steps' results); the fitted ones are replaced.
     run_dir
@@ -481,8 +586,9 @@ def identify_step(measured: MeasurementSet, step: str, params: ColourUnitParams,
         ``(w_mag, w_phase)`` of the objective.
     polish, polish_maxfev
         Nelder-Mead after the GA, and its evaluation budget.
-    workers
-        Processes for the GA evaluations (1: in this process).
+    workers, executor
+        Where the GA evaluations run (:func:`evaluation_executor`; default: this process).
+        Results do not depend on it.
     callback
         ``callback(generation, best_objective)`` after each checkpoint.
     """
@@ -493,8 +599,17 @@ def identify_step(measured: MeasurementSet, step: str, params: ColourUnitParams,
     if int(population) < 4 or int(generations) < 1 or not 0 <= int(n_elite) < int(population):
         raise IdentifyError(f"population {population} (>= 4), generations {generations} (>= 1), elites {n_elite} (< population)")
     t_start = time.perf_counter()
-    problem, drive = make_problem(measured, step, params, fit=fit, band_hz=band_hz, weights=weights,
-                                  n_segments=n_segments, layout=layout)
+    if step not in STEPS:
+        raise IdentifyError(f"step '{step}'; allowed: {', '.join(STEPS)}")
+    multi = step == "contact_infeeds"
+    if multi != (not isinstance(measured, MeasurementSet)):
+        raise IdentifyError(f"step {step}: " + ("give one measurement per infeed (a list)" if multi else "give one measurement"))
+    kw = dict(fit=fit, band_hz=band_hz, weights=weights, n_segments=n_segments, layout=layout)
+    measured_list: list[MeasurementSet] = list(measured) if multi else [measured]  # type: ignore[arg-type]
+    if multi:
+        problem, drive = make_multi_problem(measured_list, step, params, **kw)
+    else:
+        problem, drive = make_problem(measured_list[0], step, params, **kw)
     cfg_hash = _config_hash(problem, seed, population, generations, n_elite)
     run_id = f"identify-{step}-seed{seed}-{cfg_hash[:10]}"
     run = Path(run_dir)
@@ -513,7 +628,9 @@ def identify_step(measured: MeasurementSet, step: str, params: ColourUnitParams,
                                             "population": population, "generations": generations, "n_elite": n_elite,
                                             "fit": [asdict(p) for p in problem.fit], "band_hz": [float(problem.freq_hz[0]), float(problem.freq_hz[-1])],
                                             "weights": list(problem.weights), "n_segments": n_segments,
-                                            "measured": measured.source, "drive_sensor": problem.drive_sensor}, indent=2))
+                                            "measured": [m.source for m in measured_list] if multi else measured_list[0].source,
+                                            "drive_sensor": problem.drive_sensor,
+                                            "input_params_sha256": params_digest(params)}, indent=2))
     ckpt_path = run / "checkpoint.json"
     evals_path = run / "evaluations.csv"
     d = len(problem.fit)
@@ -538,19 +655,19 @@ def identify_step(measured: MeasurementSet, step: str, params: ColourUnitParams,
         n_rows = 0
     n_new = 0
     t_ga = time.perf_counter()
-    executor = make_executor(problem, workers) if gen0 < generations else None
-    try:
+    scope = evaluation_executor(workers, executor) if gen0 < generations else contextlib.nullcontext(None)
+    with scope as ex:
         for gen in range(gen0, generations):
             if gen == 0:
                 new = _lhs(rng, population, d)
-                f_new = _evaluate(problem, new, executor)
+                f_new = _evaluate(problem, new, ex)
                 pop, fitness = new, f_new
                 evaluated, f_eval, start = new, f_new, 0
             else:
                 assert pop is not None and fitness is not None
                 children = _breed(rng, pop, fitness, n_elite, gen, generations)
                 order = np.argsort(fitness, kind="stable")[:n_elite]
-                f_children = _evaluate(problem, children[n_elite:], executor)
+                f_children = _evaluate(problem, children[n_elite:], ex)
                 fitness = np.concatenate([fitness[order], f_children])
                 pop = children
                 evaluated, f_eval, start = children[n_elite:], f_children, n_elite
@@ -566,9 +683,6 @@ def identify_step(measured: MeasurementSet, step: str, params: ColourUnitParams,
                                                      "n_evaluations": n_rows}))
             if callback is not None:
                 callback(gen, float(fitness[ib]))
-    finally:
-        if executor is not None:
-            executor.shutdown()
     assert pop is not None and fitness is not None
     t_ga = time.perf_counter() - t_ga
     ib = int(np.argmin(fitness))
@@ -595,26 +709,45 @@ def identify_step(measured: MeasurementSet, step: str, params: ColourUnitParams,
     t_pol = time.perf_counter() - t_pol
     values = problem.physical(u_best)
     identified = with_values(params, values, f"identified: {run_id}")
+    m0 = measured_list[0]
     truth = None
-    if measured.synthetic and isinstance(measured.metadata.get("truth"), dict):
-        truth = {k: float(v) for k, v in measured.metadata["truth"].items() if k in values}
+    if m0.synthetic and isinstance(m0.metadata.get("truth"), dict):
+        truth = {k: float(v) for k, v in m0.metadata["truth"].items() if k in values}
     n_eval_total = n_rows + n_polish
+    parts = problem.parts if isinstance(problem, MultiProblem) else (problem,)
+    labels = problem.labels if isinstance(problem, MultiProblem) else ("",)
+    verification = [verify(pp, mm, values, layout) for pp, mm in zip(parts, measured_list)]
     result = IdentificationResult(
         run_id, step, values, f_best, problem.physical(u_ga), f_ga, identified, history, n_eval_total,
         n_new + n_polish,
         {"ga": t_ga, "polish": t_pol, "total": time.perf_counter() - t_start,
          "per_evaluation": (t_ga + t_pol) / max(n_new + n_polish, 1)},
-        verification=verify(problem, measured, values, layout),
+        verification=verification[0] if not multi else {"infeeds": [v | {"label": lb} for v, lb in zip(verification, labels)],
+                                                        "frac_min_verification": min((v["frac_min_verification"] for v in verification
+                                                                                      if v["frac_min_verification"] is not None), default=None)},
         truth=truth,
-        info={"configuration": problem.configuration, "drive_sensor": problem.drive_sensor,
+        info={"configuration": problem.configuration, "direction": problem.direction, "drive_sensor": problem.drive_sensor,
               "band_hz": [float(problem.freq_hz[0]), float(problem.freq_hz[-1])], "n_freq": int(problem.freq_hz.size),
-              "resumed_from_generation": gen0, "synthetic_measurement": measured.synthetic,
-              "truth_model": measured.metadata.get("truth_model"), "note": STEPS[step].note},
+              "resumed_from_generation": gen0, "synthetic_measurement": m0.synthetic,
+              "truth_model": m0.metadata.get("truth_model"), "note": STEPS[step].note,
+              "input_params_sha256": params_digest(params), "output_params_sha256": params_digest(identified),
+              "fit": [p.name for p in problem.fit]},
     )
-    vals, names = problem.simulate(values)
-    result.drive_frf = {"freq_hz": problem.freq_hz.copy(), "measured": problem.measured.copy(),
-                        "fitted": problem.sign * vals[names.index(problem.drive_sensor)]}
+    for pp, lb in zip(parts, labels):
+        vals, names = pp.simulate(values)
+        d = {"freq_hz": pp.freq_hz.copy(), "measured": pp.measured.copy(),
+             "fitted": pp.sign * vals[names.index(pp.drive_sensor)], "label": lb,
+             "objective": frf_error(pp.sign * vals[names.index(pp.drive_sensor)], pp.measured, pp.weights)}
+        result.drive_frfs.append(d)
+    result.drive_frf = result.drive_frfs[0]
+    if multi:
+        result.info["infeeds_m"] = [float(with_values(pp.params, {}, "").unit["nip_infeed_m"]) for pp in parts]
     return result
+
+
+def params_digest(params: ColourUnitParams) -> str:
+    """SHA-256 of a colour unit's parameter values and sources (to show which set fed which step)."""
+    return hashlib.sha256(json.dumps(params.to_dict(), sort_keys=True, default=str).encode()).hexdigest()
 
 
 def write_identification(result: IdentificationResult, out_dir: str | Path) -> dict[str, str]:
@@ -626,11 +759,11 @@ def write_identification(result: IdentificationResult, out_dir: str | Path) -> d
     name = f"identified_{result.step}.json"
     payload = result.to_dict() | {"parameter_files": files}
     atomic_write_text(out / name, json.dumps(payload, indent=2, default=_json_default))
-    d = result.drive_frf
     buf = io.StringIO()
-    buf.write("freq_hz,measured_real,measured_imag,fitted_real,fitted_imag\n")
-    for f, a, b in zip(d["freq_hz"], d["measured"], d["fitted"]):
-        buf.write(f"{f!r},{a.real!r},{a.imag!r},{b.real!r},{b.imag!r}\n")
+    buf.write("label,freq_hz,measured_real,measured_imag,fitted_real,fitted_imag\n")
+    for d in result.drive_frfs or [result.drive_frf]:
+        for f, a, b in zip(d["freq_hz"], d["measured"], d["fitted"]):
+            buf.write(f"{d.get('label', '')},{f!r},{a.real!r},{a.imag!r},{b.real!r},{b.imag!r}\n")
     atomic_write_text(out / f"drive_frf_{result.step}.csv", buf.getvalue())
     return {"parameters": files, "json": name, "drive_frf": f"drive_frf_{result.step}.csv"}
 

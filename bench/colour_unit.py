@@ -14,8 +14,8 @@ the minimum of ``--repeat`` runs (the machine is shared and noisy).
   FRF at 500 frequencies (N = 4), for the chain (exact, and with
   ``coupling_rtol = 1e-4``) and for the linearised formulation;
 * cost vs N (4, 8, 16, 32): wall time of the same transient, and the log-log
-  slope, for the chain with the dense and the sparse linear solver and for the
-  linearised formulation.
+  slope, for the chain and for the linearised formulation, each with the dense
+  and the sparse linear solver (``SolverSettings.linear_solver``).
 
 Usage: ``python bench/colour_unit.py [--repeat N] [--sim-time 0.2] [--no-scaling]``
 """
@@ -109,7 +109,8 @@ def main(argv=None) -> int:
         ns = [4, 8, 16, 32]
         print("\ncost vs N (transient, centre sensors; target slope <= 1.2):")
         for label, kw in (("chain, dense solver", dict()), ("chain, sparse solver", dict(linear_solver="sparse")),
-                          ("linearised, dense solver", dict(formulation="linearised"))):
+                          ("linearised, dense solver", dict(formulation="linearised")),
+                          ("linearised, sparse solver", dict(formulation="linearised", linear_solver="sparse"))):
             walls = [best(lambda n=n: _transient(p, n, args.sim_time, sensors=False, **kw)) for n in ns]
             slope = float(np.polyfit(np.log(ns), np.log(walls), 1)[0])
             print(f"  {label:<26}" + ", ".join(f"N={n}: {w:.3f} s" for n, w in zip(ns, walls)) + f"; log-log slope {slope:.2f}")
