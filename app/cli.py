@@ -20,7 +20,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 __all__ = ["main", "CliError", "discover_studies", "DEFAULT_REPORT_STUDIES"]
 
-DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible", "roller_modes", "colour_unit", "bouncing", "bounce_map")
+DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible", "roller_modes", "colour_unit", "bouncing", "bounce_map", "identification")
 
 
 class CliError(Exception):
@@ -323,29 +323,44 @@ def _cmd_synth(args: argparse.Namespace) -> int:
 
     from flexmbs.app.measurements import MeasurementError
     from flexmbs.app.outputs import staged_output_dir
-    from flexmbs.app.virtual_experiment import DEFAULT_TRUTH, NoiseModel, synthesize, write_virtual_experiment
+    from flexmbs.app.virtual_experiment import (ALL_TRUTH, DEFAULT_INFEEDS_M, DEFAULT_TRUTH, INFEED_TRUTH, NoiseModel,
+                                                synthesize, synthesize_all, write_virtual_experiment)
     from flexmbs.models.colour_unit import load_colour_unit_params
     from flexmbs.models.parameters import parse_overrides
 
     params = load_colour_unit_params(args.press, args.anilox, args.params)
-    steps = list(DEFAULT_TRUTH) if args.step == "all" else [args.step]
     try:
         truth_over = {k: float(v) for k, v in parse_overrides(args.truth or []).items()}
     except ValueError:
         raise CliError(f"--truth {args.truth}: values must be numbers") from None
+    infeeds: tuple[float, ...] = ()
     if args.step == "all":
-        stray = [k for k in truth_over if not any(k in DEFAULT_TRUTH[s] for s in steps)]
+        if args.infeeds_um is None:
+            infeeds = DEFAULT_INFEEDS_M
+        elif args.infeeds_um.strip().lower() != "none":
+            try:
+                infeeds = tuple(float(v) * 1e-6 for v in args.infeeds_um.split(",") if v.strip())
+            except ValueError:
+                raise CliError(f"--infeeds-um {args.infeeds_um}: expected comma-separated numbers (um) or 'none'") from None
+            if len(infeeds) < 2 or len(set(infeeds)) != len(infeeds) or min(infeeds) <= 0:
+                raise CliError(f"--infeeds-um {args.infeeds_um}: need >= 2 different infeeds > 0")
+        allowed = dict(ALL_TRUTH) | (INFEED_TRUTH if infeeds else {})
+        stray = [k for k in truth_over if k not in allowed]
         if stray:
-            raise CliError(f"--truth {stray[0]}: with --step all only the steps' parameters ({', '.join(k for s in steps for k in DEFAULT_TRUTH[s])})")
+            raise CliError(f"--truth {stray[0]}: with --step all only the steps' parameters ({', '.join(allowed)})")
+    elif args.infeeds_um is not None:
+        raise CliError("--infeeds-um: only with --step all")
     if not (args.noise >= 0 and args.noise_floor >= 0):
         raise CliError("--noise and --noise-floor must be >= 0")
-    sets = {}
     try:
-        for i, step in enumerate(steps):
-            truth = dict(DEFAULT_TRUTH[step])
-            truth.update({k: v for k, v in truth_over.items() if args.step != "all" or k in truth})
-            sets[step] = synthesize(params, step, truth, args.truth_model if step != "contact" else "chain", args.n_segments,
-                                    noise=NoiseModel(args.noise, args.noise_floor, args.seed + i))
+        noise = NoiseModel(args.noise, args.noise_floor, args.seed)
+        if args.step == "all":
+            truth = dict(ALL_TRUTH) | (dict(INFEED_TRUTH) if infeeds else {}) | truth_over
+            sets = synthesize_all(params, truth, args.truth_model, args.n_segments, noise, infeeds or None)
+        else:
+            truth = dict(DEFAULT_TRUTH[args.step]) | truth_over
+            sets = {args.step: synthesize(params, args.step, truth, args.truth_model if args.step != "contact" else "chain",
+                                          args.n_segments, noise=noise)}
     except (MeasurementError, ValueError) as err:
         raise CliError(str(err)) from None
     with staged_output_dir(Path(args.out), "synth") as stage:
@@ -359,6 +374,108 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_procedure_measurements(folder: Path, kw: dict) -> dict:
+    """``free.uff``, ``installed.uff``, ``contact.uff`` and ``contact_infeed_<X>um.uff`` of a folder (``flexmbs synth --step all``)."""
+    from flexmbs.app.measurements import read_measurements
+
+    found: dict = {}
+    for cfg in ("free", "installed", "contact"):
+        for ext in (".uff", ".unv"):
+            if (folder / f"{cfg}{ext}").is_file():
+                found[cfg] = read_measurements(folder / f"{cfg}{ext}", **kw)
+                break
+    infeeds = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".uff", ".unv") and p.stem.startswith("contact_infeed_"))
+    if infeeds:
+        found["contact_infeeds"] = [read_measurements(p, **kw) for p in infeeds]
+    if not found:
+        raise CliError(f"--measured {folder}: no free.uff, installed.uff, contact.uff or contact_infeed_<X>um.uff in it")
+    return found
+
+
+def _plot_drive(result, out: Path, name: str, synthetic: bool) -> None:
+    from flexmbs.app.plots import plot_frf_overlay, save_figure
+
+    d = result.drive_frf
+    curves = {"measured" + (" (SYNTHETIC)" if synthetic else ""): d["measured"], "fitted": d["fitted"]}
+    fig = plot_frf_overlay(d["freq_hz"], curves, title=f"{name}: drive point {result.info['drive_sensor']}")
+    save_figure(fig, out, f"frf_overlay_{name}")
+
+
+def _print_rows(rows) -> None:
+    for row in rows:
+        true = "" if row["true"] is None else f"  true {row['true']:.6g}  error {row['error_pct']:+.3f} %"
+        step = f"{row['step']:<16} " if "step" in row else ""
+        print(f"  {step}{row['parameter']:<40} {row['identified']:.6g}{true}")
+
+
+def _cmd_identify_all(args: argparse.Namespace, params, kw: dict) -> int:
+    import json
+
+    from flexmbs.app.identify import IdentifyError, identify_all, write_procedure
+    from flexmbs.app.measurements import MeasurementError, read_layout, read_measurements
+    from flexmbs.app.outputs import MARKER
+
+    if args.fit or args.f_min_hz is not None or args.f_max_hz is not None:
+        raise CliError("--step all uses each step's parameters and band; --fit, --f-min-hz, --f-max-hz are for one step")
+    src = Path(args.measured)
+    out = Path(args.out)
+    try:
+        if src.is_dir():
+            measured = _read_procedure_measurements(src, kw)
+            layout_path = args.layout or (src / "layout.toml" if (src / "layout.toml").is_file() else None)
+        else:
+            ms = read_measurements(src, **kw)
+            cfg = ms.metadata.get("configuration")
+            if cfg not in ("free", "installed", "contact"):
+                raise CliError(f"--measured {src}: --step all needs a folder with free.uff, installed.uff, contact.uff "
+                               "(and contact_infeed_<X>um.uff), or a file whose sidecar names its configuration")
+            measured = {cfg: ms}
+            layout_path = args.layout
+        layout = read_layout(layout_path) if layout_path else None
+        if out.exists() and not out.is_dir():
+            raise CliError(f"--out {out}: exists and is not a directory")
+        proc = out / "procedure.json"
+        config = {"command": "identify --step all", "measured": str(src.resolve()), "seed": args.seed,
+                  "population": args.population, "generations": args.generations, "n_segments": args.n_segments,
+                  "weights": [args.w_mag, args.w_phase], "params": params.to_dict()}
+        if proc.exists():
+            if json.loads(proc.read_text(encoding="utf-8")) != json.loads(json.dumps(config, default=str)):
+                raise CliError(f"--out {out}: holds another identification (procedure.json differs); choose another folder")
+        elif out.exists() and any(out.iterdir()):
+            raise CliError(f"--out {out}: not empty and not an identification run folder; choose another")
+        out.mkdir(parents=True, exist_ok=True)
+        (out / MARKER).unlink(missing_ok=True)
+        proc.write_text(json.dumps(config, indent=2, default=str))
+        result = identify_all(measured, params, out, seed=args.seed, population=args.population,
+                              generations=args.generations, n_segments=args.n_segments, layout=layout,
+                              weights=(args.w_mag, args.w_phase), workers=args.workers,
+                              callback=lambda s, g, f: print(f"  {s} generation {g}: best objective {f:.4g}",
+                                                              file=sys.stderr, flush=True))
+    except (MeasurementError, IdentifyError) as err:
+        raise CliError(str(err)) from None
+    write_procedure(result, out)
+    synthetic = any(getattr(m, "synthetic", False) for m in measured.values() if not isinstance(m, list))
+    for s, res in list(result.steps.items()) + [(f"hypothesis_{h}", r) for h, r in result.hypotheses.items()]:
+        _plot_drive(res, out, s, synthetic)
+    (out / MARKER).write_text('{"command": "identify --step all"}')
+    print(f"{result.run_id}: {len(result.steps)} steps chained ({' -> '.join(result.steps)}), "
+          f"{result.wall_time_s['total']:.1f} s")
+    for s, res in result.steps.items():
+        print(f"  {s:<16} {res.run_id}: objective {res.objective:.3g}, {res.n_evaluations} evaluations, "
+              f"{res.wall_time_s['total']:.1f} s")
+    for s, why in result.skipped.items():
+        print(f"  {s:<16} skipped: {why}")
+    _print_rows(result.recovered_vs_true())
+    if result.hypotheses:
+        print("  coupled-mode hypotheses (contact data, a1 fitted, bearing stiffening held):")
+        for row in result.hypothesis_table():
+            print(f"    {row['hypothesis']:<9} stiffening {row['bearing_stiffening_factor']:.3g}  a1 {row['nip_a1_n_per_m2']:.4g} N/m^2  "
+                  f"objective {row['objective']:.4g}")
+        print(f"  better hypothesis: {result.better_hypothesis}")
+    print(f"wrote {out.resolve()}")
+    return 0
+
+
 def _cmd_identify(args: argparse.Namespace) -> int:
     from flexmbs.app.identify import IdentifyError, identify_step, parse_fit, write_identification
     from flexmbs.app.measurements import MeasurementError, read_layout, read_measurements
@@ -367,8 +484,12 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from flexmbs.models.parameters import parse_overrides
 
     params = load_colour_unit_params(args.press, args.anilox, args.params, parse_overrides(args.set or []))
+    kw = {"kind": args.kind, "assume_si": args.assume_si} if not str(args.measured).lower().endswith(".csv") else {}
+    if args.step == "all":
+        return _cmd_identify_all(args, params, kw)
+    if args.step == "contact_infeeds":
+        raise CliError("--step contact_infeeds runs as part of --step all (a folder with contact_infeed_<X>um.uff files)")
     try:
-        kw = {"kind": args.kind, "assume_si": args.assume_si} if not str(args.measured).lower().endswith(".csv") else {}
         measured = read_measurements(args.measured, **kw)
         layout = read_layout(args.layout) if args.layout else None
         fit = parse_fit(args.fit, params) if args.fit else None
@@ -388,18 +509,11 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     except (MeasurementError, IdentifyError) as err:
         raise CliError(str(err)) from None
     write_identification(result, out)
-    from flexmbs.app.plots import plot_frf_overlay, save_figure
-
-    d = result.drive_frf
-    fig = plot_frf_overlay(d["freq_hz"], {"measured" + (" (SYNTHETIC)" if measured.synthetic else ""): d["measured"],
-                                          "fitted": d["fitted"]}, title=f"{args.step}: drive point {result.info['drive_sensor']}")
-    save_figure(fig, out, f"frf_overlay_{args.step}")
+    _plot_drive(result, out, args.step, measured.synthetic)
     (out / MARKER).write_text('{"command": "identify"}')
     print(f"{result.run_id}: objective {result.objective:.3g} after {result.n_evaluations} evaluations "
           f"({result.wall_time_s['total']:.1f} s, {1e3 * result.wall_time_s['per_evaluation']:.1f} ms per evaluation)")
-    for row in result.recovered_vs_true():
-        true = "" if row["true"] is None else f"  true {row['true']:.6g}  error {row['error_pct']:+.3f} %"
-        print(f"  {row['parameter']:<40} {row['identified']:.6g}{true}")
+    _print_rows(result.recovered_vs_true())
     print(f"wrote {out.resolve()}")
     return 0
 
@@ -485,6 +599,7 @@ def build_parser() -> argparse.ArgumentParser:
     py.add_argument("--noise", type=float, default=0.02, help="relative complex noise (default 0.02)")
     py.add_argument("--noise-floor", type=float, default=0.005, help="additive noise relative to the median |H| (default 0.005)")
     py.add_argument("--seed", type=int, default=0, help="noise seed")
+    py.add_argument("--infeeds-um", help="with --step all: contact tests at these infeeds, um (default 25,50,100; 'none')")
     py.add_argument("--press", default="roller_press_cylinder")
     py.add_argument("--anilox", default="roller_anilox")
     py.add_argument("--params", default="colour_unit")
@@ -492,8 +607,12 @@ def build_parser() -> argparse.ArgumentParser:
     py.set_defaults(func=_cmd_synth)
 
     pi = sub.add_parser("identify", help="identify bearing/contact/chain parameters from measured FRFs (GA + Nelder-Mead)")
-    pi.add_argument("--measured", required=True, help="UFF 58 (.uff/.unv) or CSV file")
-    pi.add_argument("--step", choices=["free", "installed", "contact"], default="installed")
+    pi.add_argument("--measured", required=True,
+                    help="UFF 58 (.uff/.unv) or CSV file; with --step all a folder of free.uff, installed.uff, "
+                         "contact.uff, contact_infeed_<X>um.uff (as flexmbs synth --step all writes)")
+    pi.add_argument("--step", choices=["free", "installed", "installed_z", "contact", "all"], default="installed",
+                    help="one step, or all: free -> installed (x, z) -> contact (-> a1..a3 from several infeeds), "
+                         "each from the previous result, with the coupled-mode hypotheses tested")
     pi.add_argument("--seed", type=int, default=0)
     pi.add_argument("--population", type=int, default=24)
     pi.add_argument("--generations", type=int, default=12)

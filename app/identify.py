@@ -68,7 +68,18 @@ __all__ = [
     "StepSpec",
     "STEPS",
     "Problem",
+    "MultiProblem",
+    "HYPOTHESES",
+    "PROCEDURE",
     "IdentificationResult",
+    "ProcedureResult",
+    "identify_all",
+    "write_procedure",
+    "step_problem",
+    "sensitivity",
+    "evaluation_executor",
+    "measurement_infeed_m",
+    "params_digest",
     "with_values",
     "parse_fit",
     "make_problem",
@@ -245,12 +256,17 @@ class Problem:
                          self.n_segments, self.freq_hz, self.direction)
 
     def objective(self, u: np.ndarray) -> float:
+        return self.objective_values(self.physical(u))
+
+    def objective_values(self, values: dict[str, float]) -> float:
+        """The objective at physical values (any, also outside the bounds)."""
         from flexmbs.app.linear import LinearError
         from flexmbs.models.base import ModelError
+        from flexmbs.models.solver import SolveError
 
         try:
-            vals, names = self.simulate(self.physical(u))
-        except (ModelError, LinearError, ParameterError, np.linalg.LinAlgError):
+            vals, names = self.simulate(values)
+        except (ModelError, LinearError, ParameterError, SolveError, np.linalg.LinAlgError):
             return PENALTY
         h = self.sign * vals[names.index(self.drive_sensor)]
         return frf_error(h, self.measured, self.weights)
@@ -278,6 +294,9 @@ class MultiProblem:
     def objective(self, u: np.ndarray) -> float:
         return float(np.mean([p.objective(u) for p in self.parts]))
 
+    def objective_values(self, values: dict[str, float]) -> float:
+        return float(np.mean([p.objective_values(values) for p in self.parts]))
+
 
 def model_frf(params: ColourUnitParams, configuration: str, n_segments: int, freq_hz: np.ndarray,
               direction: str = "x") -> tuple[np.ndarray, list[str]]:
@@ -285,13 +304,30 @@ def model_frf(params: ColourUnitParams, configuration: str, n_segments: int, fre
 
     As :func:`flexmbs.app.colour_unit.unit_frf`, but falls back to the direct solve when the modal
     one refuses (free-free with stiffness-proportional damping: the rigid-body modes make the
-    state-space eigenvectors near-defective).
+    state-space eigenvectors near-defective). Free and installed: the bearing stiffening factor
+    is not applied (it is the stiffening *under the nip preload*, a contact-step parameter;
+    an installed test has no preload).
     """
     from flexmbs.app import linear as lin_
     from flexmbs.app.colour_unit import unit_linear, unit_model
 
+    if configuration != "contact" and float(params.unit["bearing_stiffening_factor"]) != 1.0:
+        params = ColourUnitParams(params.press, params.anilox,
+                                  params.unit.with_values(source="no nip preload", bearing_stiffening_factor=1.0))
+
     model = unit_model(params, configuration, "press", n_segments)
-    lin = unit_linear(model)
+    if configuration == "contact":
+        import exudyn
+
+        # a trial whose static preload fails is a penalty, not news: keep Exudyn's banner off the console
+        was = exudyn.config.printToConsole
+        exudyn.config.printToConsole = False
+        try:
+            lin = unit_linear(model)
+        finally:
+            exudyn.config.printToConsole = was
+    else:
+        lin = unit_linear(model)
     chains = model.handles["rollers"]
     b = chains["press"].point_vector(model.mbs, 0.0, direction)
     outs, names = [], []
@@ -305,8 +341,36 @@ def model_frf(params: ColourUnitParams, configuration: str, n_segments: int, fre
     except lin_.LinearError as err:
         if "defective" not in str(err):
             raise
-        res = lin_.frf(lin, b, c, freq_hz, kind="accelerance", method="direct")
+        return _direct_accelerance(lin, b, c, np.asarray(freq_hz, dtype=float)), names
     return res.values, names
+
+
+def _direct_accelerance(lin: Any, b: np.ndarray, c: np.ndarray, freq_hz: np.ndarray, chunk: int = 64) -> np.ndarray:
+    """``C (K + s D + s^2 M)^-1 b s^2`` at ``s = i w``: the direct FRF, batched (as ``linear.frf(method="direct")``)."""
+    from flexmbs.app.linear import LinearError
+
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    s = 2j * math.pi * freq_hz
+    m, k, d = lin.mass, lin.stiffness, lin.damping
+    # only the coordinates coupled to the force respond (exactly: no coupling = zero entries)
+    a = (np.abs(m) + np.abs(k) + np.abs(d)) > 0.0
+    _, comp = connected_components(csr_matrix(a), directed=False)
+    idx = np.flatnonzero(np.isin(comp, np.unique(comp[np.asarray(b) != 0.0])))
+    m, k, d = m[np.ix_(idx, idx)], k[np.ix_(idx, idx)], d[np.ix_(idx, idx)]
+    c = np.asarray(c)[:, idx]
+    out = np.empty((c.shape[0], s.size), dtype=complex)
+    bb = np.asarray(b, dtype=complex)[idx]
+    for j0 in range(0, s.size, chunk):
+        sj = s[j0:j0 + chunk]
+        z = k[None] + sj[:, None, None] * d[None] + (sj * sj)[:, None, None] * m[None]
+        try:
+            x = np.linalg.solve(z, np.broadcast_to(bb, (sj.size, bb.size))[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            raise LinearError(f"direct FRF: dynamic stiffness is singular near {freq_hz[j0]:g} Hz") from None
+        out[:, j0:j0 + chunk] = (x @ c.T).T * (sj * sj)[None, :]
+    return out
 
 
 def frf_error(model: np.ndarray, measured: np.ndarray, weights: tuple[float, float] = (1.0, 1.0)) -> float:
@@ -475,14 +539,15 @@ class IdentificationResult:
                 "info": self.info}
 
 
-def _config_hash(problem: Problem, seed: int, population: int, generations: int, n_elite: int) -> str:
+def _config_hash(problem: Problem | MultiProblem, seed: int, population: int, generations: int, n_elite: int) -> str:
     h = hashlib.sha256()
-    h.update(json.dumps({"fit": [asdict(p) for p in problem.fit], "cfg": problem.configuration, "dir": problem.direction,
-                         "sensor": problem.drive_sensor, "sign": problem.sign, "w": problem.weights,
-                         "n": problem.n_segments, "seed": seed, "pop": population, "gen": generations, "elite": n_elite,
-                         "params": problem.params.to_dict()}, sort_keys=True, default=str).encode())
-    h.update(np.ascontiguousarray(problem.freq_hz).tobytes())
-    h.update(np.ascontiguousarray(problem.measured).tobytes())
+    h.update(json.dumps({"seed": seed, "pop": population, "gen": generations, "elite": n_elite}, sort_keys=True).encode())
+    for part in (problem.parts if isinstance(problem, MultiProblem) else (problem,)):
+        h.update(json.dumps({"fit": [asdict(p) for p in part.fit], "cfg": part.configuration, "dir": part.direction,
+                             "sensor": part.drive_sensor, "sign": part.sign, "w": part.weights,
+                             "n": part.n_segments, "params": part.params.to_dict()}, sort_keys=True, default=str).encode())
+        h.update(np.ascontiguousarray(part.freq_hz).tobytes())
+        h.update(np.ascontiguousarray(part.measured).tobytes())
     return h.hexdigest()
 
 
@@ -741,7 +806,7 @@ def identify_step(measured: MeasurementSet | Sequence[MeasurementSet], step: str
         result.drive_frfs.append(d)
     result.drive_frf = result.drive_frfs[0]
     if multi:
-        result.info["infeeds_m"] = [float(with_values(pp.params, {}, "").unit["nip_infeed_m"]) for pp in parts]
+        result.info["infeeds_m"] = [float(pp.params.unit["nip_infeed_m"]) for pp in parts]
     return result
 
 
@@ -853,4 +918,239 @@ def write_parameter_set(result: IdentificationResult, out_dir: str | Path) -> di
         atomic_write_text(Path(out_dir) / name, parameter_set_toml(getattr(result.params, which), _SCHEMA[which],
                                                                     f"{result.step} step, {result.run_id}"))
         files[which] = name
+    return files
+
+
+# ----------------------------------------------------------------------------
+# the three steps as one procedure
+# ----------------------------------------------------------------------------
+
+
+def step_problem(measured: MeasurementSet | Sequence[MeasurementSet], step: str, params: ColourUnitParams,
+                 **kw: Any) -> Problem | MultiProblem:
+    """The objective of a step (as :func:`identify_step` builds it), e.g. for :func:`sensitivity`."""
+    if step == "contact_infeeds":
+        return make_multi_problem(list(measured), step, params, **kw)[0]  # type: ignore[arg-type]
+    return make_problem(measured, step, params, **kw)[0]  # type: ignore[arg-type]
+
+
+def sensitivity(problem: Problem | MultiProblem, values: dict[str, float], rel: float = 0.05,
+                profile_maxfev: int = 40, weak_below: float = 0.1) -> list[dict[str, Any]]:
+    """Objective sensitivity of each fitted parameter at ``values`` (normally the identified optimum).
+
+    For each parameter ``p``: ``J`` at ``p (1 - rel)`` and ``p (1 + rel)``, others held
+    (``one_at_a_time``), and with the others re-fitted (``profile``: Nelder-Mead over the other
+    parameters' unit coordinates, ``profile_maxfev`` evaluations per side). Reported as the
+    relative increase ``(J - J*) / J*`` (mean of both sides). ``weak`` when the profile increase
+    is below ``weak_below``: a ``rel`` error of that parameter hides in the misfit the noise and
+    model-form error already leave (``J*``), or is compensated by the other parameters.
+    """
+    from scipy.optimize import minimize
+
+    j0 = problem.objective_values(values)
+    ref = max(j0, 1e-300)
+    fit = list(problem.fit)
+    rows = []
+    for i, p in enumerate(fit):
+        sides_oat, sides_prof = [], []
+        for sgn in (-1.0, 1.0):
+            v = dict(values)
+            v[p.name] = values[p.name] * (1.0 + sgn * rel) if values[p.name] != 0 else sgn * rel * (p.upper - p.lower)
+            j_oat = problem.objective_values(v)
+            sides_oat.append(j_oat)
+            others = [q for q in fit if q.name != p.name]
+            j_prof = j_oat
+            if others and profile_maxfev > 0:
+                u0 = np.array([min(max(q.to_unit(values[q.name]), 0.0), 1.0) for q in others])
+
+                def fun(u: np.ndarray, v=v, others=others) -> float:
+                    w = dict(v)
+                    w.update({q.name: q.to_phys(float(np.clip(ui, 0.0, 1.0))) for q, ui in zip(others, u)})
+                    return problem.objective_values(w)
+
+                res = minimize(fun, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * len(others),
+                               options={"maxfev": int(profile_maxfev), "xatol": 1e-6, "fatol": 1e-14,
+                                        "initial_simplex": _simplex(u0, 0.02)})
+                j_prof = min(float(res.fun), j_oat)
+            sides_prof.append(j_prof)
+        inc_oat = float(np.mean([(j - j0) / ref for j in sides_oat]))
+        inc_prof = float(np.mean([(j - j0) / ref for j in sides_prof]))
+        rows.append({"parameter": p.name, "value": values[p.name], "objective": j0,
+                     "objective_minus": sides_oat[0], "objective_plus": sides_oat[1],
+                     "one_at_a_time": inc_oat, "profile": inc_prof, "weak": bool(inc_prof < weak_below)})
+    return rows
+
+
+@dataclass
+class ProcedureResult:
+    """Outcome of :func:`identify_all`: the chained steps, the hypothesis test, the final set."""
+
+    run_id: str
+    steps: dict[str, IdentificationResult]
+    hypotheses: dict[str, IdentificationResult]
+    params: ColourUnitParams
+    chain: list[dict[str, Any]]
+    skipped: dict[str, str]
+    wall_time_s: dict[str, float]
+
+    def recovered_vs_true(self) -> list[dict[str, Any]]:
+        """One row per identified parameter and step (``true`` None on measured data)."""
+        return [{"step": s} | r for s, res in self.steps.items() for r in res.recovered_vs_true()]
+
+    def final_vs_true(self) -> list[dict[str, Any]]:
+        """Each parameter's final value (the last step that fitted it) against the truth."""
+        last: dict[str, dict[str, Any]] = {}
+        for row in self.recovered_vs_true():
+            last[row["parameter"]] = row
+        return list(last.values())
+
+    def hypothesis_table(self) -> list[dict[str, Any]]:
+        """Contact objective with the bearing stiffening free (the ``contact`` step) and held (A, B)."""
+        rows = []
+        c = self.steps.get("contact")
+        if c is not None:
+            rows.append({"hypothesis": "free fit", "bearing_stiffening_factor": c.values.get("bearing_stiffening_factor"),
+                         "nip_a1_n_per_m2": c.values.get("nip_a1_n_per_m2"), "objective": c.objective, "run_id": c.run_id})
+        for h, res in self.hypotheses.items():
+            rows.append({"hypothesis": h, "bearing_stiffening_factor": HYPOTHESES[h],
+                         "nip_a1_n_per_m2": res.values["nip_a1_n_per_m2"], "objective": res.objective, "run_id": res.run_id})
+        return rows
+
+    @property
+    def better_hypothesis(self) -> str | None:
+        """``A`` or ``B``: the lower contact objective (None if not tested)."""
+        if len(self.hypotheses) < 2:
+            return None
+        return min(self.hypotheses, key=lambda h: self.hypotheses[h].objective)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"run_id": self.run_id, "chain": self.chain, "skipped": self.skipped,
+                "recovered_vs_true": self.recovered_vs_true(), "final_vs_true": self.final_vs_true(),
+                "hypotheses": self.hypothesis_table(),
+                "better_hypothesis": self.better_hypothesis, "wall_time_s": self.wall_time_s,
+                "steps": {s: r.to_dict() for s, r in self.steps.items()},
+                "hypothesis_runs": {h: r.to_dict() for h, r in self.hypotheses.items()}}
+
+
+def _has_drive(ms: MeasurementSet, direction: str) -> bool:
+    return any(h.response_direction[1:] == direction for h in ms.drive_points())
+
+
+def identify_all(measured: Mapping[str, MeasurementSet | Sequence[MeasurementSet]], params: ColourUnitParams,
+                 out_dir: str | Path, *, seed: int = 0, population: int = 24, generations: int = 12,
+                 n_segments: int = 4, layout: Layout | None = None, weights: tuple[float, float] = (1.0, 1.0),
+                 polish_maxfev: int = 300, workers: int = 1, executor: Any = None, hypotheses: bool = True,
+                 steps: Sequence[str] | None = None,
+                 callback: Callable[[str, int, float], None] | None = None) -> ProcedureResult:
+    """Seed 000's three steps in order, each starting from the previous step's identified set.
+
+    Parameters
+    ----------
+    measured
+        ``{"free": set, "installed": set, "contact": set, "contact_infeeds": [set, ...]}``; a
+        missing configuration skips its step(s). ``installed`` is fitted in x and, when the set
+        has a z drive point, in z (``installed_z``). ``contact_infeeds`` (>= 2 sets at different
+        infeeds, :func:`measurement_infeed_m`) fits a1, a2 (and a3 from 3 infeeds) with the
+        bearing stiffening of the ``contact`` step.
+    params
+        Starting parameters (packaged or a user's set).
+    out_dir
+        Each step runs in ``OUT/<step>`` (resumable, :func:`identify_step`), the hypotheses in
+        ``OUT/hypothesis_A``, ``OUT/hypothesis_B``.
+    hypotheses
+        Also fit the contact data under the two coupled-mode hypotheses (:data:`HYPOTHESES`):
+        bearing stiffening held at 1.5 (A) or 1.0 (B), a1 fitted; their objectives say which
+        explains the data better. They do not feed the chain.
+    steps
+        Subset of :data:`PROCEDURE` to run (default: every step with data).
+    workers, executor
+        One evaluation pool for every step (:func:`evaluation_executor`).
+    callback
+        ``callback(step, generation, best_objective)``.
+    """
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    wanted = list(steps or PROCEDURE)
+    for s in wanted:
+        if s not in PROCEDURE:
+            raise IdentifyError(f"step '{s}' is not part of the procedure; allowed: {', '.join(PROCEDURE)}")
+    data: dict[str, Any] = {}
+    skipped: dict[str, str] = {}
+    if "free" in measured:
+        data["free"] = measured["free"]
+    if "installed" in measured:
+        ms = measured["installed"]
+        assert isinstance(ms, MeasurementSet)
+        data["installed"] = ms
+        if _has_drive(ms, "z"):
+            data["installed_z"] = ms
+        else:
+            skipped["installed_z"] = "the installed measurement has no z drive point"
+    if "installed_z" in measured:
+        data["installed_z"] = measured["installed_z"]
+    if "contact" in measured:
+        data["contact"] = measured["contact"]
+    inf = measured.get("contact_infeeds")
+    if inf:
+        data["contact_infeeds"] = list(inf)  # type: ignore[arg-type]
+    else:
+        skipped["contact_infeeds"] = "no contact FRFs at several infeeds: a2, a3 not identified (one preload sees only the tangent stiffness)"
+    for s in PROCEDURE:
+        if s not in data and s not in skipped:
+            skipped[s] = "no measurement"
+    if not any(s in data for s in wanted):
+        raise IdentifyError(f"identify --step all: no measurement for any of {', '.join(wanted)}")
+    results: dict[str, IdentificationResult] = {}
+    hyp: dict[str, IdentificationResult] = {}
+    chain: list[dict[str, Any]] = []
+    current = params
+    timings: dict[str, float] = {}
+    common = dict(seed=seed, population=population, generations=generations, n_segments=n_segments, layout=layout,
+                  weights=weights, polish_maxfev=polish_maxfev)
+    with evaluation_executor(workers, executor) as ex:
+        for s in PROCEDURE:
+            if s not in wanted or s not in data:
+                continue
+            fit = None
+            if s == "contact_infeeds" and len(data[s]) < 3:
+                fit = STEPS[s].parameters[:2]
+            cb = (lambda g, f, s=s: callback(s, g, f)) if callback else None
+            res = identify_step(data[s], s, current, out / s, fit=fit, executor=ex, callback=cb, **common)
+            results[s] = res
+            chain.append({"step": s, "run_id": res.run_id, "input_from": chain[-1]["step"] if chain else "start",
+                          "input_params_sha256": res.info["input_params_sha256"],
+                          "output_params_sha256": res.info["output_params_sha256"], "fitted": list(res.values)})
+            timings[s] = res.wall_time_s["total"]
+            if s == "contact" and hypotheses:
+                start = current  # the contact step's input: installed result
+                for h, fac in HYPOTHESES.items():
+                    q = with_values(start, {"bearing_stiffening_factor": fac}, f"hypothesis {h} of the colour-unit study")
+                    cbh = (lambda g, f, h=h: callback(f"hypothesis_{h}", g, f)) if callback else None
+                    hyp[h] = identify_step(data[s], "contact", q, out / f"hypothesis_{h}", fit=STEPS["contact"].parameters[:1],
+                                           executor=ex, callback=cbh, **common)
+                    timings[f"hypothesis_{h}"] = hyp[h].wall_time_s["total"]
+            current = res.params
+    digest = hashlib.sha256("|".join(c["run_id"] for c in chain).encode()).hexdigest()[:10]
+    timings["total"] = time.perf_counter() - t0
+    return ProcedureResult(f"identify-all-seed{seed}-{digest}", results, hyp, current, chain, skipped, timings)
+
+
+def write_procedure(result: ProcedureResult, out_dir: str | Path) -> dict[str, Any]:
+    """Each step's files in ``OUT/<step>``; ``OUT/identified_all_{set}.toml`` (the final set) and ``OUT/identification.json``."""
+    from flexmbs.app.simulate import atomic_write_text
+
+    out = Path(out_dir)
+    files: dict[str, Any] = {"steps": {}}
+    for s, res in list(result.steps.items()) + [(f"hypothesis_{h}", r) for h, r in result.hypotheses.items()]:
+        files["steps"][s] = write_identification(res, out / s)
+    touched = sorted({_split(k)[0] for res in result.steps.values() for k in res.values})
+    files["parameters"] = {}
+    for which in touched:
+        name = f"identified_all_{which}.toml"
+        atomic_write_text(out / name, parameter_set_toml(getattr(result.params, which), _SCHEMA[which],
+                                                         f"three-step identification, {result.run_id}"))
+        files["parameters"][which] = name
+    atomic_write_text(out / "identification.json", json.dumps(result.to_dict() | {"files": files}, indent=2,
+                                                              default=_json_default))
+    files["json"] = "identification.json"
     return files

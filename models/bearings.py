@@ -167,16 +167,24 @@ def bearing_stiffness_matrices(
 
 
 def _marker_reference_position_m(mbs: Any, marker: int) -> np.ndarray:
-    """Global reference position of a ``MarkerBodyRigid`` on a rigid body (before assembly)."""
+    """Global reference position of a ``MarkerBodyRigid`` on a rigid body or of a ``MarkerSuperElementRigid``
+    on an FFRF body with an Rxyz reference node (before assembly; modal coordinates at zero)."""
     from exudyn.rigidBodyUtilities import RotXYZ2RotationMatrix
 
     mk = mbs.GetMarker(marker)
     body = mk["bodyNumber"]
-    local = np.asarray(mk["localPosition"], dtype=float)
     obj = mbs.GetObject(body)
+    if mk["markerType"] == "SuperElementRigid":  # a modal (FFRF) roller: weighted node mean + offset, body frame
+        nodes = np.asarray(mk["meshNodeNumbers"], dtype=int)
+        positions = np.asarray(obj["referencePositions"], dtype=float).reshape(-1, 3)
+        local = np.asarray(mk["weightingFactors"], dtype=float) @ positions[nodes] + np.asarray(mk["offset"], dtype=float)
+        node = mbs.GetNode(obj["nodeNumbers"][0])
+    else:
+        local = np.asarray(mk["localPosition"], dtype=float)
     if obj["objectType"] == "Ground":
         return np.asarray(obj["referencePosition"], dtype=float) + local
-    node = mbs.GetNode(obj["nodeNumber"])
+    if mk["markerType"] != "SuperElementRigid":
+        node = mbs.GetNode(obj["nodeNumber"])
     ref = np.asarray(node["referenceCoordinates"], dtype=float)
     init = np.asarray(node.get("initialCoordinates", np.zeros_like(ref)), dtype=float)
     if node["nodeType"] != "RigidBodyRxyz":
@@ -210,8 +218,8 @@ def add_bearing(
     mbs
         Exudyn ``MainSystem`` (not yet assembled).
     chain
-        A roller with ``marker_at(mbs, y_m) -> MarkerBodyRigid`` (e.g.
-        :class:`flexmbs.models.roller_chain.RollerChain`).
+        A roller with ``marker_at(mbs, y_m)`` (:class:`~flexmbs.models.roller_chain.RollerChain`: a
+        ``MarkerBodyRigid``; :class:`~flexmbs.models.roller_modal.RollerModal`: a ``MarkerSuperElementRigid``).
     y_m
         Axial position of the bearing on the roller (``chain.bearing_y_m``; a
         position outside the roller fails in ``chain.marker_at``).

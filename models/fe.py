@@ -78,6 +78,8 @@ __all__ = [
     "cache_dir",
     "classify_modes",
     "mesh_bar",
+    "read_npz_cache",
+    "write_npz_cache",
 ]
 
 #: Bump when meshing, mode computation or selection changes: it is part of the cache key.
@@ -415,9 +417,9 @@ _ARRAY_FIELDS = (
 )
 
 
-def _digest(arrays: dict[str, np.ndarray]) -> str:
+def _digest(arrays: dict[str, np.ndarray], fields: tuple[str, ...] = _ARRAY_FIELDS) -> str:
     h = hashlib.sha256()
-    for name in _ARRAY_FIELDS:
+    for name in fields:
         a = np.ascontiguousarray(arrays[name])
         h.update(name.encode())
         h.update(str(a.dtype).encode())
@@ -475,12 +477,19 @@ def _fem_from_arrays(a: dict[str, np.ndarray]):
     return fem
 
 
-def _write_cache(path: Path, key: str, arrays: dict[str, np.ndarray]) -> None:
+def write_npz_cache(path: Path, key: str, arrays: dict[str, np.ndarray], fields: tuple[str, ...] | None = None) -> None:
+    """Write ``arrays`` (plain arrays, no pickles) with their key and a sha256 of ``fields`` atomically to ``path``.
+
+    The file is written to a temporary name in the same folder and moved into
+    place with ``os.replace`` (atomic on POSIX): a reader never sees half a file.
+    ``fields`` defaults to all arrays in sorted order.
+    """
+    fields = tuple(sorted(arrays)) if fields is None else tuple(fields)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.stem + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, key=np.asarray(key), digest=np.asarray(_digest(arrays)), **arrays)
+            np.savez(f, key=np.asarray(key), digest=np.asarray(_digest(arrays, fields)), **arrays)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -490,20 +499,36 @@ def _write_cache(path: Path, key: str, arrays: dict[str, np.ndarray]) -> None:
         raise
 
 
-def _read_cache(path: Path, key: str) -> tuple[dict[str, np.ndarray] | None, str | None]:
-    """(arrays, None) for a valid file, (None, reason) otherwise."""
+def read_npz_cache(path: Path, key: str, fields: tuple[str, ...]) -> tuple[dict[str, np.ndarray] | None, str | None]:
+    """Read a file of :func:`write_npz_cache`: ``(arrays, None)`` if valid, ``(None, reason)`` otherwise.
+
+    Invalid means missing, unreadable (truncated, not a zip, pickled objects),
+    another key, a missing field or a checksum mismatch: the caller rebuilds.
+    """
     if not path.is_file():
         return None, "missing"
     try:
         with np.load(path, allow_pickle=False) as data:
             if str(data["key"]) != key:
                 return None, "key mismatch"
-            arrays = {name: np.array(data[name]) for name in _ARRAY_FIELDS}
+            arrays = {name: np.array(data[name]) for name in fields}
             digest = str(data["digest"])
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
         return None, f"unreadable ({type(err).__name__})"
-    if _digest(arrays) != digest:
+    if _digest(arrays, tuple(fields)) != digest:
         return None, "checksum mismatch"
+    return arrays, None
+
+
+def _write_cache(path: Path, key: str, arrays: dict[str, np.ndarray]) -> None:
+    write_npz_cache(path, key, arrays, _ARRAY_FIELDS)
+
+
+def _read_cache(path: Path, key: str) -> tuple[dict[str, np.ndarray] | None, str | None]:
+    """(arrays, None) for a valid file, (None, reason) otherwise."""
+    arrays, reason = read_npz_cache(path, key, _ARRAY_FIELDS)
+    if arrays is None:
+        return None, reason
     if arrays["mode_basis"].shape[0] != 3 * arrays["nodes"].shape[0]:
         return None, "inconsistent shapes"
     return arrays, None

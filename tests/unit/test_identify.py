@@ -108,7 +108,9 @@ def test_virtual_experiment_file_is_labelled_synthetic(params, tmp_path):
     assert back.synthetic and back.metadata["truth"] == DEFAULT_TRUTH["installed"]
     assert all(h.label.startswith("SYNTHETIC") for h in back.frfs)
     assert "SYNTHETIC" in (tmp_path / "installed.uff").read_text()[:400]
-    assert len(back.drive_points()) == 1 and back.drive_points()[0].response_node == 5
+    # installed: one drive point per direction (x and z bearings are identified apart), both at node 5
+    assert sorted(h.response_direction for h in back.drive_points()) == ["+x", "+z"]
+    assert all(h.response_node == 5 for h in back.drive_points())
 
 
 def test_timoshenko_frf_peak_matches_its_modes(params):
