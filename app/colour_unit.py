@@ -116,10 +116,14 @@ def _point_matrix(model: Model, direction: str) -> dict[str, np.ndarray]:
 
 def unit_modes(params: ColourUnitParams, configuration: str, roller: str = "press", n_segments: int = 4,
                n_modes: int = 12, coverage0: np.ndarray | None = None,
-               exclude_below_hz: float = EXCLUDE_BELOW_HZ) -> ModeTable:
-    """Eigenmodes of a configuration, classified (see module docstring)."""
+               exclude_below_hz: float = EXCLUDE_BELOW_HZ, roller_kind: str = "chain") -> ModeTable:
+    """Eigenmodes of a configuration, classified (see module docstring).
+
+    ``roller_kind``: ``"chain"`` (rigid-body chains, ``n_segments``) or ``"modal"``
+    (FFRF/CMS rollers, :mod:`flexmbs.models.roller_modal`, default mesh and modes).
+    """
     t0 = time.perf_counter()
-    model = unit_model(params, configuration, roller, n_segments)
+    model = unit_model(params, configuration, roller, n_segments, roller_kind=roller_kind)
     lin = unit_linear(model, coverage0)
     modes = lin_.eigenmodes(lin, n_modes=None, exclude_below_hz=exclude_below_hz)
     px, pz, py = _point_matrix(model, "x"), _point_matrix(model, "z"), _point_matrix(model, "y")
@@ -169,7 +173,8 @@ def unit_modes(params: ColourUnitParams, configuration: str, roller: str = "pres
         configuration, list(px), modes.freq_hz[idx], modes.damping_ratio[idx], direction, dominant, phase, symmetry,
         {r: np.array(v).T for r, v in sx.items()}, {r: np.array(v).T for r, v in sz.items()},
         tuple(model.handles["sensor_y_m"]),
-        {"wall_time_s": time.perf_counter() - t0, "n_dof": int(lin.mass.shape[0]), "n_segments": n_segments},
+        {"wall_time_s": time.perf_counter() - t0, "n_dof": int(lin.mass.shape[0]), "n_segments": n_segments,
+         "roller_kind": roller_kind},
     )
 
 

@@ -98,3 +98,46 @@ def write_report(out_dir: str | Path, sections: list[ReportSection], title: str 
     index = out / "index.html"
     atomic_write_text(index, "\n".join(parts))
     return index
+
+
+def csv_text(rows: list[dict], digits: int = 4) -> str:
+    """CSV of a list of row dicts (header = union of keys in order); floats with ``digits`` significant digits,
+    None and non-finite numbers as ``n/a``, lists joined with ``; ``."""
+    import io
+    import math
+
+    def fmt(v):
+        if v is None:
+            return "n/a"
+        if isinstance(v, float):
+            return f"{v:.{digits}g}" if math.isfinite(v) else "n/a"
+        if isinstance(v, (list, tuple)):
+            return "; ".join(fmt(x) for x in v)
+        return v
+
+    buf = io.StringIO()
+    if rows:
+        keys: dict[str, None] = {}
+        for r in rows:
+            keys.update(dict.fromkeys(r))
+        w = csv.DictWriter(buf, fieldnames=list(keys))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: fmt(v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def study_main(run, title: str, argv: list[str] | None = None) -> int:
+    """Command line of a study script: ``python studies/NAME.py --out DIR [--quick]``."""
+    import argparse
+    import sys
+
+    from flexmbs.app.progress import Progress
+
+    ap = argparse.ArgumentParser(description=title)
+    ap.add_argument("--out", required=True, help="output folder")
+    ap.add_argument("--quick", action="store_true", help="quick mode (reduced sweeps)")
+    args = ap.parse_args(argv)
+    run(args.out, quick=args.quick, progress=Progress())
+    print(f"wrote {args.out}", file=sys.stderr)
+    return 0

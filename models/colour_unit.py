@@ -29,7 +29,7 @@ from flexmbs.models.parameters import ParameterSet
 
 __all__ = ["Excitation", "build_colour_unit", "ROLLER_KINDS", "ColourUnitParams", "load_colour_unit_params", "nip_forces_now_n"]
 
-ROLLER_KINDS = ("chain",)
+ROLLER_KINDS = ("chain", "modal")
 
 
 @dataclass(frozen=True)
@@ -166,6 +166,12 @@ def build_colour_unit(
     params_of = {"press": press, "anilox": anilox}
     origin_of = {"press": (0.0, 0.0, 0.0), "anilox": (x_anilox, 0.0, 0.0)}
     for r in rollers:
+        if roller_kind == "modal":  # FFRF/CMS roller (models/roller_modal.py); sections at the nip springs and sensors
+            from flexmbs.models.roller_modal import add_roller_modal
+
+            stations = [*nip_spring_positions_m(float(unit["print_width_m"]), n_springs)[0], *(sensor_y_m or ())]
+            chains[r] = add_roller_modal(mbs, params_of[r], origin_m=origin_of[r], name=r, section_y_m=stations)
+            continue
         chains[r] = add_roller_chain(mbs, params_of[r], n_segments=n_segments, journal_bodies=journal_bodies,
                                      origin_m=origin_of[r], name=r)
 

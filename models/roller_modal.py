@@ -102,6 +102,7 @@ __all__ = [
     "FEModes",
     "section_stations_m",
     "build_roller_mesh",
+    "mesh_cache_key",
     "build_roller_modes",
     "add_roller_modal",
     "fe_reference_modes",
@@ -299,8 +300,11 @@ _MESH_FIELDS = ("nodes", "m_data", "m_indices", "m_indptr", "k_data", "k_indices
                 "section_y", "section_offsets", "section_nodes", "section_weights")
 
 
-def _mesh_key(geometry: RollerGeometry, params: ParameterSet, stations: np.ndarray, mesh_size_m: float,
-              mesh_preset: str, mesh_order: int) -> str:
+def mesh_cache_key(params: ParameterSet, section_y_m: Sequence[float] = (), mesh_size_m: float = DEFAULT_MESH_SIZE_M,
+                   mesh_preset: str = DEFAULT_MESH_PRESET, mesh_order: int = 2) -> str:
+    """The sha256 cache key of :func:`build_roller_mesh` with these inputs (without building anything)."""
+    geometry = RollerGeometry.from_params(params)
+    stations = section_stations_m(geometry, section_y_m)
     values = {k: float(params[k]) for k in GEOMETRY_KEYS}
     return _sha({"geometry": values, "stations": [round(float(y), 9) for y in stations], "mesh_size_m": float(mesh_size_m),
                  "mesh_preset": mesh_preset, "mesh_order": int(mesh_order), "versions": _versions()})
@@ -334,7 +338,7 @@ def build_roller_mesh(params: ParameterSet, section_y_m: Sequence[float] = (), m
         raise ModelError(f"mesh_order = {mesh_order!r}; allowed: 1, 2")
     stations = section_stations_m(geometry, section_y_m)
     t0 = time.perf_counter()
-    key = _mesh_key(geometry, params, stations, mesh_size_m, mesh_preset, mesh_order)
+    key = mesh_cache_key(params, section_y_m, mesh_size_m, mesh_preset, mesh_order)
     path = cache_dir() / "roller_mesh" / f"{key}.npz"
     arrays, reason = read_npz_cache(path, key, _MESH_FIELDS) if use_cache else (None, "cache disabled")
     if arrays is not None and not _mesh_arrays_consistent(arrays):

@@ -24,7 +24,6 @@ import csv
 import io
 import json
 import math
-import sys
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -549,17 +548,9 @@ def arm_metrics_partial(pair: ArmPair) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     """``python studies/arm_rigid_vs_flexible.py --out DIR [--quick]``."""
-    import argparse
+    from flexmbs.app.report import study_main
 
-    from flexmbs.app.progress import Progress
-
-    ap = argparse.ArgumentParser(description=TITLE)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args(argv)
-    run(args.out, quick=args.quick, progress=Progress())
-    print(f"wrote {args.out}", file=sys.stderr)
-    return 0
+    return study_main(run, TITLE, argv)
 
 
 if __name__ == "__main__":

@@ -14,10 +14,7 @@ Run ``python studies/colour_unit.py --out DIR [--quick]`` or
 
 from __future__ import annotations
 
-import csv
-import io
 import json
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -27,7 +24,7 @@ import numpy as np
 from flexmbs.app import plots
 from flexmbs.app.colour_unit import modes_summary, seed_measured, unit_frf, unit_modes
 from flexmbs.app.progress import silent
-from flexmbs.app.report import ReportItem
+from flexmbs.app.report import ReportItem, csv_text
 from flexmbs.app.simulate import atomic_write_text, provenance_base
 from flexmbs.models.colour_unit import ColourUnitParams, load_colour_unit_params
 
@@ -64,13 +61,7 @@ class ColourUnitStudy:
 
 
 def _csv(rows: list[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    if rows:
-        w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
-    return buf.getvalue()
+    return csv_text(rows, digits=4)
 
 
 def _coupled(params: ColourUnitParams, n_segments: int) -> dict[str, float | None]:
@@ -232,17 +223,9 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
 
 def main(argv: list[str] | None = None) -> int:
     """``python studies/colour_unit.py --out DIR [--quick]``."""
-    import argparse
+    from flexmbs.app.report import study_main
 
-    from flexmbs.app.progress import Progress
-
-    ap = argparse.ArgumentParser(description=TITLE)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args(argv)
-    run(args.out, quick=args.quick, progress=Progress())
-    print(f"wrote {args.out}", file=sys.stderr)
-    return 0
+    return study_main(run, TITLE, argv)
 
 
 if __name__ == "__main__":

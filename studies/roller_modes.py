@@ -20,7 +20,6 @@ import csv
 import io
 import json
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -351,17 +350,9 @@ def run(
 
 def main(argv: list[str] | None = None) -> int:
     """``python studies/roller_modes.py --out DIR [--quick]``."""
-    import argparse
+    from flexmbs.app.report import study_main
 
-    from flexmbs.app.progress import Progress
-
-    ap = argparse.ArgumentParser(description=TITLE)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args(argv)
-    run(args.out, quick=args.quick, progress=Progress())
-    print(f"wrote {args.out}", file=sys.stderr)
-    return 0
+    return study_main(run, TITLE, argv)
 
 
 if __name__ == "__main__":
