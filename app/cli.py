@@ -135,8 +135,10 @@ def _unit_params(args: argparse.Namespace):
     from flexmbs.models.colour_unit import load_colour_unit_params
     from flexmbs.models.parameters import parse_overrides
 
-    if args.roller != "chain":
-        raise CliError(f"--roller {args.roller}: only 'chain' is available in this version")
+    if args.roller not in ("chain", "modal"):
+        raise CliError(f"--roller {args.roller}: allowed: chain, modal")
+    if args.roller == "modal" and args.command != "modes":
+        raise CliError(f"--roller modal: available for 'flexmbs modes' only in this version")
     if args.n_segments < 1:
         raise CliError(f"--n-segments {args.n_segments}: must be >= 1")
     return load_colour_unit_params(args.press, args.anilox, args.params, parse_overrides(args.set or []))
@@ -173,6 +175,22 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     from flexmbs.app.colour_unit import modes_summary
 
     params = _unit_params(args)
+    if args.roller == "modal":
+        from flexmbs.app.colour_unit import modes_summary_modal
+
+        import contextlib
+
+        with contextlib.redirect_stdout(sys.stderr):  # FE helpers print progress; keep stdout for --json
+            summary = modes_summary_modal(params)
+        if not args.json:
+            print("colour unit modes, modal (Craig-Bampton FFRF) rollers (Hz; 3D FE of the same mesh on the same bearing springs)")
+            for r in ("press", "anilox"):
+                e = summary["installed"][r]
+                print(f"  installed {r:<7} modal x {', '.join(f'{v:.1f}' for v in e['modal_x_hz'][:3])}   3D FE "
+                      f"{', '.join(f'{v:.1f}' for v in e['fe3d_hz'][:3])}   Timoshenko {e['timoshenko_x_hz'][0]:.1f}   seed {e['seed_hz'][0]:g}")
+            print("  in contact, x: " + ", ".join(f"{m['freq_hz']:.1f} ({m['phase']}, {m['symmetry']})" for m in summary["contact"]["modes_x"]))
+        _emit(args, summary, "modes")
+        return 0
     summary = modes_summary(params, args.n_segments)
     if not args.json:
         f = summary["free"]
@@ -519,7 +537,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 
 def _add_unit_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--roller", default="chain", help="roller model: chain (rigid-body chain, default)")
+    p.add_argument("--roller", default="chain", help="roller model: chain (rigid-body chain, default) or modal (Craig-Bampton FFRF; modes only)")
     p.add_argument("--press", default="roller_press_cylinder", help="press cylinder set or TOML file")
     p.add_argument("--anilox", default="roller_anilox", help="anilox roll set or TOML file")
     p.add_argument("--params", default="colour_unit", help="colour unit set (bearings, nip, print) or TOML file")

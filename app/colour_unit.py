@@ -314,3 +314,47 @@ def modes_summary(params: ColourUnitParams, n_segments: int = 4) -> dict[str, An
     con = unit_modes(params, "contact", "press", n_segments, n_modes=16)
     out["contact"] = {"modes_x": con.rows("x")[:4], "modes_z": con.rows("z")[:4], "seed_hz": seed["contact_hz"]["value"]}
     return out
+
+
+def modes_summary_modal(params: ColourUnitParams) -> dict[str, Any]:
+    """Installed bending frequencies of the modal (Craig-Bampton FFRF) rollers beside the 3D FE of the same
+    mesh on the same bearing springs, the Timoshenko FE and the seed; and the in-contact modes.
+
+    The 3D FE reference puts each bearing's 6x6 spring on the seat's weighted mean translation and rotation,
+    as the multibody bearing acts on its marker.
+    """
+    from flexmbs.models.bearings import bearing_stiffness_matrices
+    from flexmbs.models.roller_geometry import RollerGeometry
+    from flexmbs.models.roller_modal import bending_frequencies_hz, fe_reference_modes
+    from flexmbs.models.timoshenko_fe import roller_beam_modes
+
+    seed = seed_measured()
+    out: dict[str, Any] = {"roller_kind": "modal", "installed": {}, "contact": {}}
+    factor = float(params.unit["bearing_stiffening_factor"])
+    for r, p in (("press", params.press), ("anilox", params.anilox)):
+        inst = unit_modes(params, "installed", r, roller_kind="modal")
+        sym = inst.bending("x")[:4]
+        model = unit_model(params, "installed", r, roller_kind="modal")
+        mesh = model.handles["rollers"][r].mesh
+        u = params.unit
+        k6, _ = bearing_stiffness_matrices(
+            float(u[f"{r}_bearing_stiffness_x_n_per_m"]), float(u[f"{r}_bearing_stiffness_z_n_per_m"]),
+            float(u[f"{r}_bearing_tilt_stiffness_n_m_per_rad"]), float(u[f"{r}_bearing_damping_x_n_s_per_m"]),
+            float(u[f"{r}_bearing_damping_z_n_s_per_m"]), float(u[f"{r}_bearing_tilt_damping_n_m_s_per_rad"]),
+            stiffening_factor=factor)
+        fe = fe_reference_modes(mesh, 14, [k6, k6], seat="average")
+        fe_b = bending_frequencies_hz(fe.frequencies_hz, fe.axis_displacement, min_hz=EXCLUDE_BELOW_HZ)[:4]
+        geo = RollerGeometry.from_params(p)
+        k_x = float(u[f"{r}_bearing_stiffness_x_n_per_m"]) * factor
+        k_t = float(u[f"{r}_bearing_tilt_stiffness_n_m_per_rad"]) * factor
+        beam = roller_beam_modes(geo, 4, bearing_springs=(k_x, k_t)).frequencies_hz
+        n = min(len(sym), len(fe_b))
+        out["installed"][r] = {
+            "modal_x_hz": [float(v) for v in sym], "fe3d_hz": [float(v) for v in fe_b],
+            "modal_vs_fe3d_pct": [_pct(float(a), float(b)) for a, b in zip(sym[:n], fe_b[:n])],
+            "timoshenko_x_hz": [float(v) for v in beam], "seed_hz": seed[f"{r}_installed_hz"]["value"],
+            "fe3d_dof": int(fe.info.get("n_dof", 0)), "fe3d_solve_s": float(fe.info.get("solve_time_s", float("nan"))),
+        }
+    con = unit_modes(params, "contact", "press", n_modes=16, roller_kind="modal")
+    out["contact"] = {"modes_x": con.rows("x")[:4], "seed_hz": seed["contact_hz"]["value"]}
+    return out

@@ -126,3 +126,16 @@ def test_modes_json_and_print_outputs(tmp_path):
     p = json.loads((out / "print.json").read_text())
     assert {"image_area_lost_share", "stripe_count", "widest_stripe_m"} <= set(p["stripes"])
     assert (out / "predicted_print.png").stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_modes_modal_installed_within_1pct_of_3d_fe():
+    """Done-when of the CMS issue: installed frequencies of the modal rollers within 1 % of the 3D FE."""
+    import json
+
+    proc = _run("modes", "--roller", "modal", "--json")
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    for r in ("press", "anilox"):
+        for pct in s["installed"][r]["modal_vs_fe3d_pct"][:3]:
+            assert abs(pct) < 1.0
