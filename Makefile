@@ -29,6 +29,9 @@ test-all: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/run.py
+	$(PY) bench/colour_unit.py
+	$(PY) bench/sweep.py
+	$(PY) bench/identify.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
