@@ -20,7 +20,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 __all__ = ["main", "CliError", "discover_studies", "DEFAULT_REPORT_STUDIES"]
 
-DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible", "roller_modes", "colour_unit", "bouncing", "bounce_map", "identification")
+DEFAULT_REPORT_STUDIES = ("arm_rigid_vs_flexible", "roller_modes", "colour_unit", "bouncing", "bounce_map", "identification", "dmbs_vs_cms")
 
 
 class CliError(Exception):
