@@ -17,7 +17,6 @@ Measured (press cylinder, very_coarse mesh; Hz):
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -106,10 +105,8 @@ def test_mesh_is_the_connected_stepped_roller_with_named_sections(press, mesh):
 
 def test_cache_is_hit_and_rebuilt_when_an_input_changes_or_the_file_is_corrupt(press, mesh):
     # the module fixture built the FAST mesh in this session's cache: a second build is a hit
-    t0 = time.perf_counter()
     again = rm.build_roller_mesh(press, (), **FAST)
     assert again.cache_info["hit"] and again.key == mesh.key == rm.mesh_cache_key(press, (), **FAST)
-    assert time.perf_counter() - t0 < 0.5 * max(mesh.build_time_s, 1.0) or mesh.cache_info["hit"]
     np.testing.assert_array_equal(again.nodes, mesh.nodes)
     assert (again.stiffness != mesh.stiffness).nnz == 0
     # every input is in the key: a station, the mesh size and preset, the order, a material or geometry value

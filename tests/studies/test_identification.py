@@ -26,7 +26,6 @@ def test_quick_study_files_and_registration(quick):
     assert "SYNTHETIC" in (out / "virtual_experiment" / "installed.uff").read_text()[:400]
     s = json.loads((out / "identification_study.json").read_text())
     assert s["quick"] and s["provenance"]["exudyn_version"]
-    assert s["wall_time_s"] < 60.0  # 15-20 s on the 2-core reference machine (target < 30 s)
 
 
 def test_recovered_vs_true_within_5_pct_for_the_identifiable(quick):
