@@ -307,8 +307,9 @@ def free_free_frequencies_timoshenko_hz(
 # ----------------------------------------------------------------------------
 
 
-def _element_matrices(ei: float, kga: float, rho_a: float, rho_i: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """Stiffness and consistent mass of a 2-node Timoshenko element, DOFs ``(w1, psi1, w2, psi2)``."""
+def timoshenko_element_matrices(ei: float, kga: float, rho_a: float, rho_i: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Stiffness and consistent mass of a 2-node Timoshenko element (interdependent interpolation, exact
+    shape functions of the static Timoshenko beam), DOFs ``(w1, psi1, w2, psi2)``; symmetrised."""
     phi = 12.0 * ei / (kga * h * h)
     g = 1.0 / (1.0 + phi)
     xg, wg = np.polynomial.legendre.leggauss(5)
@@ -334,7 +335,7 @@ def _element_matrices(ei: float, kga: float, rho_a: float, rho_i: float, h: floa
     gam = dnw - npsi
     k = ei * (dnpsi * wq) @ dnpsi.T + kga * (gam * wq) @ gam.T
     m = rho_a * (nw * wq) @ nw.T + rho_i * (npsi * wq) @ npsi.T
-    return k, m
+    return 0.5 * (k + k.T), 0.5 * (m + m.T)
 
 
 def timoshenko_fe_frequencies_hz(
@@ -379,7 +380,7 @@ def timoshenko_fe_frequencies_hz(
     if ne != n_elements or ne < 2 * n:
         raise BeamTheoryError(f"n_elements must be an integer >= 2 n_modes = {2 * n}, got {n_elements}")
     h = length_m / ne
-    ke, me = _element_matrices(youngs_modulus_pa * second_moment_m4, shear_coefficient * shear_modulus_pa * area_m2,
+    ke, me = timoshenko_element_matrices(youngs_modulus_pa * second_moment_m4, shear_coefficient * shear_modulus_pa * area_m2,
                                density_kg_per_m3 * area_m2, density_kg_per_m3 * second_moment_m4, h)
     ndof = 2 * (ne + 1)
     k = np.zeros((ndof, ndof))

@@ -38,6 +38,7 @@ import numpy as np
 import scipy.linalg
 
 from flexmbs.models.base import ModelError
+from flexmbs.models.beam_theory import timoshenko_element_matrices
 
 __all__ = [
     "DEFAULT_N_ELEMENTS",
@@ -120,6 +121,8 @@ def uniform_beam_sections(youngs_modulus_pa: float, shear_modulus_pa: float, den
 def element_matrices(ei: float, kga: float, rho_a: float, rho_i: float, h: float) -> tuple[np.ndarray, np.ndarray]:
     """Stiffness and consistent mass of the interdependent-interpolation element, DOFs ``(w1, psi1, w2, psi2)``.
 
+    The element is the one of :mod:`flexmbs.models.beam_theory` (written once there).
+
     Parameters
     ----------
     ei, kga
@@ -129,31 +132,7 @@ def element_matrices(ei: float, kga: float, rho_a: float, rho_i: float, h: float
     h
         Element length (m).
     """
-    phi = 12.0 * ei / (kga * h * h)
-    g = 1.0 / (1.0 + phi)
-    xg, wg = np.polynomial.legendre.leggauss(5)
-    xi = 0.5 * (xg + 1.0)
-    wq = 0.5 * wg * h
-    nw = g * np.array([2 * xi**3 - 3 * xi**2 - phi * xi + 1 + phi,
-                       h * (xi**3 - (2 + phi / 2) * xi**2 + (1 + phi / 2) * xi),
-                       -2 * xi**3 + 3 * xi**2 + phi * xi,
-                       h * (xi**3 - (1 - phi / 2) * xi**2 - (phi / 2) * xi)])
-    dnw = g / h * np.array([6 * xi**2 - 6 * xi - phi,
-                            h * (3 * xi**2 - (4 + phi) * xi + 1 + phi / 2),
-                            -6 * xi**2 + 6 * xi + phi,
-                            h * (3 * xi**2 - (2 - phi) * xi - phi / 2)])
-    npsi = g * np.array([6.0 / h * (xi**2 - xi),
-                         3 * xi**2 - (4 + phi) * xi + 1 + phi,
-                         -6.0 / h * (xi**2 - xi),
-                         3 * xi**2 - (2 - phi) * xi])
-    dnpsi = g / h * np.array([6.0 / h * (2 * xi - 1),
-                              6 * xi - (4 + phi),
-                              -6.0 / h * (2 * xi - 1),
-                              6 * xi - (2 - phi)])
-    gam = dnw - npsi
-    k = ei * (dnpsi * wq) @ dnpsi.T + kga * (gam * wq) @ gam.T
-    m = rho_a * (nw * wq) @ nw.T + rho_i * (npsi * wq) @ npsi.T
-    return 0.5 * (k + k.T), 0.5 * (m + m.T)
+    return timoshenko_element_matrices(ei, kga, rho_a, rho_i, h)
 
 
 def _mesh(sections: Sequence[Any], springs: Sequence[BeamSpring], n_elements: int) -> tuple[np.ndarray, list[int]]:

@@ -20,8 +20,6 @@ Run ``python studies/arm_rigid_vs_flexible.py --out DIR [--quick]`` or
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import tomllib
@@ -35,7 +33,7 @@ import numpy as np
 from flexmbs.app import plots
 from flexmbs.app.arm import HIGHPASS_CUTOFF_HZ, ArmPair, arm_eigen, arm_metrics, simulate_arm_pair
 from flexmbs.app.progress import silent
-from flexmbs.app.report import ReportItem
+from flexmbs.app.report import ReportItem, csv_text
 from flexmbs.app.simulate import atomic_write_text, provenance_base
 from flexmbs.app.sweep import SweepDefinition, run_sweep, sweep_executor
 from flexmbs.models.arm_common import ArmOptions, link_geometry
@@ -50,6 +48,10 @@ FREQ_RTOL = 0.05
 """Relative band within which a frequency claim is called consistent (a 1 Hz FFT bin at 17.6 Hz is 5.7 %)."""
 VALUE_RTOL = 0.25
 """Relative band for amplitude/time claims: the seed's set-up leaves the plane of gravity and start pose open."""
+
+
+def _csv(rows: list[dict[str, Any]]) -> str:
+    return csv_text(rows, digits=4)
 
 
 def load_claims() -> dict[str, dict[str, Any]]:
@@ -88,28 +90,6 @@ class ArmStudyResult:
                        "option_variants.csv", str(self.metrics.get("option_variants_note", ""))),
         ]
         return [i for i in items if (self.out_dir / i.path).exists()]
-
-
-def _csv_text(rows: list[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    if rows:
-        w = csv.DictWriter(buf, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: _fmt(v) for k, v in r.items()})
-    return buf.getvalue()
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return "n/a"
-        return f"{v:.4g}"
-    if isinstance(v, (list, tuple)):
-        return "; ".join(_fmt(x) for x in v)
-    return str(v)
 
 
 def _jsonable(obj: Any) -> Any:
@@ -430,10 +410,10 @@ def run(
     }
     metrics_json["flexible"]["wall_time_s"] = base.flexible.provenance["wall_time_s"]
     atomic_write_text(out / "metrics.json", json.dumps(_jsonable(metrics_json), indent=2))
-    atomic_write_text(out / "claims.csv", _csv_text(claim_rows))
-    atomic_write_text(out / "convergence.csv", _csv_text(conv_rows))
-    atomic_write_text(out / "reference_check.csv", _csv_text(ref_rows))
-    atomic_write_text(out / "option_variants.csv", _csv_text(var_rows))
+    atomic_write_text(out / "claims.csv", _csv(claim_rows))
+    atomic_write_text(out / "convergence.csv", _csv(conv_rows))
+    atomic_write_text(out / "reference_check.csv", _csv(ref_rows))
+    atomic_write_text(out / "option_variants.csv", _csv(var_rows))
     table3 = [
         {"metric": "tip deviation peak |x_f - x_r| [mm]", "rigid": 0.0, "flexible": 1e3 * m["tip_deviation_peak_m"], "premise": "-"},
         {"metric": "elastic tip deflection peak [mm]", "rigid": 0.0, "flexible": 1e3 * m["elastic_tip_deflection_peak_m"], "premise": "tip minus kinematic tip of the flexible arm's own joint angles"},
@@ -455,7 +435,7 @@ def run(
         {"metric": "rigid tip spectrum peaks over [0, t_off] [Hz]", "rigid": m["spectrum_peaks_rigid_forced_phase_hz"], "flexible": None, "premise": "3 s window resolves pendulum and forcing"},
         {"metric": "elastic ringing after t_off [Hz]", "rigid": None, "flexible": m["spectrum_peaks_free_decay_hz"], "premise": f"high-pass link deflections over 0.2 s after t_off (df = 5 Hz)"},
     ]
-    atomic_write_text(out / "metrics_table.csv", _csv_text(table3))
+    atomic_write_text(out / "metrics_table.csv", _csv(table3))
     eig_rows = []
     for label, e in (("FFRF arm, 1 clamped-free mode/link", eig), ("FFRF arm, 2 Craig-Bampton modes/link", eig_cb)):
         eig_rows.append({"what": f"{label}, joints free, {opts.start}", "frequencies_hz": e["arm_joints_free_hz"]})
@@ -464,10 +444,10 @@ def run(
         for k, v in eig[f"link{i}"].items():
             eig_rows.append({"what": f"link {i} {k.replace('_hz', '').replace('_', ' ')}", "frequencies_hz": v})
     eig_rows.append({"what": "rigid arm pendulum modes (linearised, damped)", "frequencies_hz": m["rigid_linear_modes"]["freq_hz"]})
-    atomic_write_text(out / "eigenfrequencies.csv", _csv_text(eig_rows))
+    atomic_write_text(out / "eigenfrequencies.csv", _csv(eig_rows))
     sweep_rows = [{"e_scale": s, "f1_hz": f} for s, f in zip(e_scales, f_vs_e)]
-    atomic_write_text(out / "sweep_e.csv", _csv_text(sweep_rows))
-    atomic_write_text(out / "sweep_mass.csv", _csv_text([{"mass_ratio": s, "rms_u_m": r} for s, r in zip(mass_scales, rms_vs_mass)]))
+    atomic_write_text(out / "sweep_e.csv", _csv(sweep_rows))
+    atomic_write_text(out / "sweep_mass.csv", _csv([{"mass_ratio": s, "rms_u_m": r} for s, r in zip(mass_scales, rms_vs_mass)]))
     base.rigid.save(out / "results", "rigid")
     base.flexible.save(out / "results", "flexible")
 

@@ -16,8 +16,6 @@ Run ``python studies/roller_modes.py --out DIR [--quick]`` or
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import time
@@ -29,7 +27,7 @@ import numpy as np
 
 from flexmbs.app import plots
 from flexmbs.app.progress import silent
-from flexmbs.app.report import ReportItem
+from flexmbs.app.report import ReportItem, csv_text
 from flexmbs.app.simulate import atomic_write_text, provenance_base
 from flexmbs.models import roller_chain as rc
 from flexmbs.models import timoshenko_fe as tf
@@ -61,6 +59,10 @@ VARIANTS = (
 COST_REPEATS = 7
 FE_ELEMENTS = 4 * tf.DEFAULT_N_ELEMENTS
 """Elements of the FE reference here: its own error (about 3e-7) stays below 1 % of the chain's at N = 64."""
+
+
+def _csv(rows: list[dict[str, Any]]) -> str:
+    return csv_text(rows, digits=6)
 
 
 @dataclass
@@ -103,27 +105,6 @@ class RollerModesResult:
                        "constrainedCoordinates), and the plane's two rigid-body modes are dropped."),
         ]
         return [i for i in items if i.kind == "text" or (self.out_dir / i.path).exists()]
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, (float, np.floating)):
-        v = float(v)
-        if not math.isfinite(v):
-            return "n/a"
-        return f"{v:.6g}"
-    return str(v)
-
-
-def _csv_text(rows: list[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    if rows:
-        w = csv.DictWriter(buf, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: _fmt(v) for k, v in r.items()})
-    return buf.getvalue()
 
 
 def _jsonable(obj: Any) -> Any:
@@ -338,10 +319,10 @@ def run(
         "provenance": provenance_base(),
         "parameters": {k: p.to_dict() for k, p in rollers.items()},
     }
-    atomic_write_text(out / "frequencies.csv", _csv_text(freq_rows))
-    atomic_write_text(out / "convergence.csv", _csv_text(conv_rows))
-    atomic_write_text(out / "rates.csv", _csv_text(rate_rows))
-    atomic_write_text(out / "cost.csv", _csv_text(cost_rows))
+    atomic_write_text(out / "frequencies.csv", _csv(freq_rows))
+    atomic_write_text(out / "convergence.csv", _csv(conv_rows))
+    atomic_write_text(out / "rates.csv", _csv(rate_rows))
+    atomic_write_text(out / "cost.csv", _csv(cost_rows))
     atomic_write_text(out / "metrics.json", json.dumps(_jsonable(metrics), indent=2))
     files = {n: n for n in ("frequencies.csv", "convergence.csv", "rates.csv", "cost.csv", "metrics.json",
                             "convergence.png", "convergence.pdf", "mode_shapes.png", "mode_shapes.pdf")}

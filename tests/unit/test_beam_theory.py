@@ -160,7 +160,7 @@ def test_tip_deflection_eb_and_shear_against_fe_static():
                                           shear_modulus_pa=G_PA, area_m2=A_M2, shear_coefficient=KAPPA)
     # static solution of the interdependent-interpolation element is exact at the nodes
     ne = 4
-    ke, _ = bt._element_matrices(ei, KAPPA * G_PA * A_M2, RHO * A_M2, RHO * I_M4, length / ne)
+    ke, _ = bt.timoshenko_element_matrices(ei, KAPPA * G_PA * A_M2, RHO * A_M2, RHO * I_M4, length / ne)
     k = np.zeros((2 * ne + 2, 2 * ne + 2))
     for i in range(ne):
         k[2 * i:2 * i + 4, 2 * i:2 * i + 4] += ke
