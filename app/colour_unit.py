@@ -27,7 +27,7 @@ from flexmbs.app.simulate import Result, Scenario, simulate
 from flexmbs.models.base import Model, ModelError
 from flexmbs.models.colour_unit import ColourUnitParams, Excitation, build_colour_unit, nip_forces_now_n
 
-__all__ = ["seed_measured", "modes_summary", "CONFIGURATIONS", "FORMULATIONS", "ModeTable", "unit_model", "unit_linear", "unit_modes", "unit_frf", "print_run", "PrintRun"]
+__all__ = ["classify_mode", "bearing_matrices", "nip_tangent_stiffness_n_per_m", "fe3d_unit_modes", "seed_measured", "modes_summary", "CONFIGURATIONS", "FORMULATIONS", "ModeTable", "unit_model", "unit_linear", "unit_modes", "unit_frf", "print_run", "PrintRun"]
 
 CONFIGURATIONS = ("free", "installed", "contact")
 
@@ -114,16 +114,58 @@ def _point_matrix(model: Model, direction: str) -> dict[str, np.ndarray]:
             for r, ch in model.handles["rollers"].items()}
 
 
+def classify_mode(nx: dict[str, np.ndarray], ny: dict[str, np.ndarray], nz: dict[str, np.ndarray]
+                  ) -> tuple[str, str, str, str]:
+    """Direction, dominant roller, phase and symmetry of one mode from its axis profiles.
+
+    Parameters
+    ----------
+    nx, ny, nz
+        Per roller, the x / y / z displacement of the mode at the (symmetric) sensor positions.
+
+    Returns
+    -------
+    direction, dominant, phase, symmetry
+        ``"x"``, ``"z"`` or ``"other"``; the roller with the largest amplitude;
+        ``"in-phase"``, ``"anti-phase"``, ``"<roller> only"`` or ``"-"``; ``"symmetric"``
+        (the centre moves) or ``"antisymmetric"`` (rocking) about the roller centre.
+    """
+    ex = sum(float(np.sum(v**2)) for v in nx.values())
+    ez = sum(float(np.sum(v**2)) for v in nz.values())
+    ey = sum(float(np.sum(v**2)) for v in ny.values())
+    if max(ex, ez) < 0.5 * max(ey, 1e-300) or max(ex, ez) == 0.0:
+        d = "other"
+    else:
+        d = "x" if ex >= ez else "z"
+    disp = nx if d != "z" else nz
+    amp = {r: float(np.max(np.abs(v))) for r, v in disp.items()}
+    dom = max(amp, key=amp.get)
+    ph = "-"
+    if len(disp) == 2 and d in ("x", "z"):
+        a, b = (float(disp[r][len(disp[r]) // 2]) for r in ("press", "anilox"))
+        small = 0.05 * max(abs(a), abs(b))
+        if abs(a) > small and abs(b) > small:
+            ph = "in-phase" if a * b > 0 else "anti-phase"
+        else:
+            ph = f"{dom} only"
+    prof = np.concatenate([disp[r] for r in disp])
+    mirror = np.concatenate([disp[r][::-1] for r in disp])
+    sym = float(prof @ mirror) / max(float(prof @ prof), 1e-300)
+    return d, dom, ph, "symmetric" if sym > 0 else "antisymmetric"
+
+
 def unit_modes(params: ColourUnitParams, configuration: str, roller: str = "press", n_segments: int = 4,
                n_modes: int = 12, coverage0: np.ndarray | None = None,
-               exclude_below_hz: float = EXCLUDE_BELOW_HZ, roller_kind: str = "chain") -> ModeTable:
+               exclude_below_hz: float = EXCLUDE_BELOW_HZ, roller_kind: str = "chain",
+               roller_options: dict[str, Any] | None = None) -> ModeTable:
     """Eigenmodes of a configuration, classified (see module docstring).
 
     ``roller_kind``: ``"chain"`` (rigid-body chains, ``n_segments``) or ``"modal"``
-    (FFRF/CMS rollers, :mod:`flexmbs.models.roller_modal`, default mesh and modes).
+    (FFRF/CMS rollers, :mod:`flexmbs.models.roller_modal`; ``roller_options`` such as
+    ``{"n_modes": 6}``, :data:`~flexmbs.models.colour_unit.MODAL_OPTIONS`; default mesh and modes).
     """
     t0 = time.perf_counter()
-    model = unit_model(params, configuration, roller, n_segments, roller_kind=roller_kind)
+    model = unit_model(params, configuration, roller, n_segments, roller_kind=roller_kind, roller_options=roller_options)
     lin = unit_linear(model, coverage0)
     modes = lin_.eigenmodes(lin, n_modes=None, exclude_below_hz=exclude_below_hz)
     px, pz, py = _point_matrix(model, "x"), _point_matrix(model, "z"), _point_matrix(model, "y")
@@ -136,29 +178,8 @@ def unit_modes(params: ColourUnitParams, configuration: str, roller: str = "pres
         nx = {r: px[r] @ phi for r in px}
         nz = {r: pz[r] @ phi for r in pz}
         ny = {r: py[r] @ phi for r in py}
-        ex = sum(float(np.sum(v**2)) for v in nx.values())
-        ez = sum(float(np.sum(v**2)) for v in nz.values())
-        ey = sum(float(np.sum(v**2)) for v in ny.values())
-        if max(ex, ez) < 0.5 * max(ey, 1e-300) or max(ex, ez) == 0.0:
-            d = "other"
-        else:
-            d = "x" if ex >= ez else "z"
-        disp = nx if d != "z" else nz
-        amp = {r: float(np.max(np.abs(v))) for r, v in disp.items()}
-        dom = max(amp, key=amp.get)
-        ph = "-"
-        if len(disp) == 2 and d in ("x", "z"):
-            a, b = (float(disp[r][len(disp[r]) // 2]) for r in ("press", "anilox"))
-            small = 0.05 * max(abs(a), abs(b))
-            if abs(a) > small and abs(b) > small:
-                ph = "in-phase" if a * b > 0 else "anti-phase"
-            else:
-                ph = f"{dom} only"
-        # Symmetric (bounce/bending: the centre moves) or antisymmetric (rocking) about the roller centre.
-        prof = np.concatenate([disp[r] for r in disp])
-        mirror = np.concatenate([disp[r][::-1] for r in disp])
-        sym = float(prof @ mirror) / max(float(prof @ prof), 1e-300)
-        symmetry.append("symmetric" if sym > 0 else "antisymmetric")
+        d, dom, ph, sym = classify_mode(nx, ny, nz)
+        symmetry.append(sym)
         direction.append(d)
         dominant.append(dom)
         phase.append(ph)
@@ -174,20 +195,23 @@ def unit_modes(params: ColourUnitParams, configuration: str, roller: str = "pres
         {r: np.array(v).T for r, v in sx.items()}, {r: np.array(v).T for r, v in sz.items()},
         tuple(model.handles["sensor_y_m"]),
         {"wall_time_s": time.perf_counter() - t0, "n_dof": int(lin.mass.shape[0]), "n_segments": n_segments,
-         "roller_kind": roller_kind},
+         "roller_kind": roller_kind, "roller_options": dict(roller_options or {})},
     )
 
 
 def unit_frf(params: ColourUnitParams, configuration: str, roller: str = "press", n_segments: int = 4,
              freq_hz: np.ndarray | None = None, direction: str = "x", input_roller: str | None = None,
-             input_y_m: float = 0.0, kind: str = "accelerance") -> tuple[lin_.FRF, list[str]]:
+             input_y_m: float = 0.0, kind: str = "accelerance", roller_kind: str = "chain",
+             roller_options: dict[str, Any] | None = None) -> tuple[lin_.FRF, list[str]]:
     """Drive-point and transfer FRFs: unit force at ``input_roller`` centre in ``direction``.
+
+    ``roller_kind`` / ``roller_options``: as :func:`unit_modes`.
 
     Returns
     -------
     (FRF, output names): outputs are the axis points at the sensor positions of each roller.
     """
-    model = unit_model(params, configuration, roller, n_segments)
+    model = unit_model(params, configuration, roller, n_segments, roller_kind=roller_kind, roller_options=roller_options)
     lin = unit_linear(model)
     f = np.linspace(20.0, 400.0, 1901) if freq_hz is None else np.asarray(freq_hz, dtype=float)
     chains = model.handles["rollers"]
@@ -222,13 +246,16 @@ FORMULATIONS = ("chain", "linearised")
 
 def print_run(params: ColourUnitParams, image: Any, speed_m_per_s: float, end_time_s: float,
               n_segments: int = 4, step_s: float = 1.0e-4, user_functions: str = "symbolic",
-              formulation: str = "chain") -> PrintRun:
+              formulation: str = "chain", roller_kind: str = "chain",
+              roller_options: dict[str, Any] | None = None) -> PrintRun:
     """Simulate the colour unit printing ``image`` at ``speed_m_per_s`` and predict the print.
 
     The static preload is solved at the coverage of t = 0, then the dynamics run
     from that state (generalized-alpha, modified Newton; EXUDYN_NOTES-style
     settings with a sensible absolute tolerance). ``formulation``: one of
     :data:`FORMULATIONS` (``"linearised"`` is several times faster; same outputs).
+    ``roller_kind`` / ``roller_options``: as :func:`unit_modes` (the modal rollers
+    with the ``"chain"`` formulation only: it is the nonlinear FFRF model).
     """
     from flexmbs.app.bouncing import contact_loss, predicted_print, stripe_statistics
     from flexmbs.models.contact import nip_spring_positions_m
@@ -246,8 +273,14 @@ def print_run(params: ColourUnitParams, image: Any, speed_m_per_s: float, end_ti
         from flexmbs.models.colour_unit_linear import build_colour_unit_linear as builder
     else:
         raise ModelError(f"formulation '{formulation}' is not allowed; allowed: {', '.join(FORMULATIONS)}")
+    extra: dict[str, Any] = {}
+    if roller_kind != "chain" or roller_options:
+        if formulation != "chain":
+            raise ModelError(f"formulation '{formulation}' is for rigid-body chains; use formulation 'chain' with "
+                             f"roller kind '{roller_kind}'")
+        extra = {"roller_kind": roller_kind, "roller_options": roller_options}
     model = builder(params.press, params.anilox, params.unit, n_segments=n_segments,
-                    excitation=Excitation(kind="image", coverage=cov), user_functions=user_functions)
+                    excitation=Excitation(kind="image", coverage=cov), user_functions=user_functions, **extra)
     c0 = np.asarray(cov(0.0), dtype=float)
     prepare(model, c0)
     f_static = nip_forces_now_n(model)
@@ -259,7 +292,9 @@ def print_run(params: ColourUnitParams, image: Any, speed_m_per_s: float, end_ti
     loss = contact_loss(t, res.signals["nip_force_n"], coverage=cov_t, static_force_n=f_static)
     pred = predicted_print(image, t, loss.in_contact, speed_m_per_s, y_c, dy)
     stats = stripe_statistics(pred, image)
-    return PrintRun(res, loss, pred, stats, f_static, speed_m_per_s, {"coverage_t": cov_t, "formulation": formulation})
+    return PrintRun(res, loss, pred, stats, f_static, speed_m_per_s,
+                    {"coverage_t": cov_t, "formulation": formulation, "roller_kind": roller_kind,
+                     "roller_options": dict(roller_options or {})})
 
 
 def seed_measured() -> dict[str, dict[str, Any]]:
@@ -316,6 +351,95 @@ def modes_summary(params: ColourUnitParams, n_segments: int = 4) -> dict[str, An
     return out
 
 
+def bearing_matrices(params: ColourUnitParams, roller: str, stiffening: bool = True) -> np.ndarray:
+    """The 6x6 stiffness of one bearing of ``roller`` (global axes), as :func:`~flexmbs.models.bearings.add_bearing` builds it."""
+    from flexmbs.models.bearings import bearing_stiffness_matrices
+
+    u = params.unit
+    k6, _ = bearing_stiffness_matrices(
+        float(u[f"{roller}_bearing_stiffness_x_n_per_m"]), float(u[f"{roller}_bearing_stiffness_z_n_per_m"]),
+        float(u[f"{roller}_bearing_tilt_stiffness_n_m_per_rad"]), float(u[f"{roller}_bearing_damping_x_n_s_per_m"]),
+        float(u[f"{roller}_bearing_damping_z_n_s_per_m"]), float(u[f"{roller}_bearing_tilt_damping_n_m_s_per_rad"]),
+        stiffening_factor=float(u["bearing_stiffening_factor"]) if stiffening else 1.0)
+    return k6
+
+
+def nip_tangent_stiffness_n_per_m(params: ColourUnitParams) -> list[tuple[float, float]]:
+    """``(y, k)`` of each nip spring: its position and the law's slope at the infeed (full coverage), N/m.
+
+    Exact for the default linear law (``a2 = a3 = 0``: ``k = a1 dy``); for a
+    polynomial law the static deflection of the rollers, which changes the
+    overlap slightly, is neglected.
+    """
+    from flexmbs.models.contact import nip_force_n, nip_spring_positions_m
+
+    u = params.unit
+    y_c, dy = nip_spring_positions_m(float(u["print_width_m"]), int(round(float(u["nip_spring_count"]))))
+    d0, eps = float(u["nip_infeed_m"]), 1e-9
+    law = (float(u["nip_a1_n_per_m2"]), float(u["nip_a2_n_per_m3"]), float(u["nip_a3_n_per_m4"]), 0.0)
+    return [(float(y), float((nip_force_n(d0 + eps, 0.0, 1.0, share, *law) - nip_force_n(d0 - eps, 0.0, 1.0, share, *law))
+                             / (2 * eps))) for y, share in zip(y_c, dy)]
+
+
+def fe3d_unit_modes(params: ColourUnitParams, configuration: str, roller: str = "press", n_modes: int = 12,
+                    roller_options: dict[str, Any] | None = None) -> ModeTable:
+    """The full 3D FE reference of a configuration, classified like :func:`unit_modes`.
+
+    The meshes are those of the modal rollers built with ``roller_options`` (same
+    stations, same tetrahedra). ``free``: free-free; ``installed``: on the
+    bearing springs (on the seats' weighted mean translation and rotation, as the
+    multibody bearing acts on its marker); ``contact``: both rollers on their
+    bearings coupled by the nip springs' tangent stiffness
+    (:func:`nip_tangent_stiffness_n_per_m`,
+    :func:`~flexmbs.models.roller_modal.fe_reference_unit_modes`). Mode shapes are the
+    section means at the same sensor positions as the multibody model; the
+    damping ratios are NaN (the reference is undamped).
+    """
+    from flexmbs.models.roller_modal import fe_reference_modes, fe_reference_unit_modes
+
+    t0 = time.perf_counter()
+    model = unit_model(params, configuration, roller, roller_kind="modal", roller_options=roller_options)
+    rollers = model.handles["rollers"]
+    names = list(rollers)
+    meshes = [rollers[r].mesh for r in names]
+    n_extra = 6 if configuration == "free" else 0
+    if configuration == "contact":
+        springs = [(y, y, k) for y, k in nip_tangent_stiffness_n_per_m(params)]
+        fe = fe_reference_unit_modes(meshes, [[bearing_matrices(params, r)] * 2 for r in names], springs,
+                                     n=n_modes + 8)
+        freq, axes = fe.frequencies_hz, fe.axis_displacement
+    else:
+        bearings = None if configuration == "free" else [bearing_matrices(params, roller)] * 2
+        one = fe_reference_modes(meshes[0], n_modes + 4, bearings)
+        freq, axes = one.frequencies_hz, [one.axis_displacement]
+        fe = one
+    y_s = np.asarray(model.handles["sensor_y_m"], dtype=float)
+    prof: dict[str, dict[str, np.ndarray]] = {}
+    for r, mesh, axis in zip(names, meshes, axes):
+        y_local = mesh.section_y_m
+        prof[r] = {c: np.array([np.interp(y_s - float(rollers[r].origin_m[1]), y_local, axis[:, k, j])
+                                for j in range(axis.shape[2])]).T for k, c in enumerate("xyz")}
+    keep, direction, dominant, phase, symmetry = [], [], [], [], []
+    for j in range(len(freq)):
+        if freq[j] < EXCLUDE_BELOW_HZ:
+            continue
+        d, dom, ph, sym = classify_mode(*({r: prof[r][c][:, j] for r in names} for c in "xyz"))
+        keep.append(j)
+        direction.append(d)
+        dominant.append(dom)
+        phase.append(ph)
+        symmetry.append(sym)
+        if len(keep) >= n_modes:
+            break
+    idx = np.array(keep, dtype=int)
+    return ModeTable(
+        configuration, names, np.asarray(freq)[idx], np.full(idx.size, np.nan), direction, dominant, phase, symmetry,
+        {r: prof[r]["x"][:, idx] for r in names}, {r: prof[r]["z"][:, idx] for r in names}, tuple(y_s),
+        {"wall_time_s": time.perf_counter() - t0, "n_dof": int(fe.info["n_dof"]), "roller_kind": "fe3d",
+         "n_excluded_rigid": n_extra, "roller_options": dict(roller_options or {})},
+    )
+
+
 def modes_summary_modal(params: ColourUnitParams) -> dict[str, Any]:
     """Installed bending frequencies of the modal (Craig-Bampton FFRF) rollers beside the 3D FE of the same
     mesh on the same bearing springs, the Timoshenko FE and the seed; and the in-contact modes.
@@ -323,27 +447,17 @@ def modes_summary_modal(params: ColourUnitParams) -> dict[str, Any]:
     The 3D FE reference puts each bearing's 6x6 spring on the seat's weighted mean translation and rotation,
     as the multibody bearing acts on its marker.
     """
-    from flexmbs.models.bearings import bearing_stiffness_matrices
     from flexmbs.models.roller_geometry import RollerGeometry
-    from flexmbs.models.roller_modal import bending_frequencies_hz, fe_reference_modes
     from flexmbs.models.timoshenko_fe import roller_beam_modes
 
     seed = seed_measured()
     out: dict[str, Any] = {"roller_kind": "modal", "installed": {}, "contact": {}}
     factor = float(params.unit["bearing_stiffening_factor"])
     for r, p in (("press", params.press), ("anilox", params.anilox)):
-        inst = unit_modes(params, "installed", r, roller_kind="modal")
-        sym = inst.bending("x")[:4]
-        model = unit_model(params, "installed", r, roller_kind="modal")
-        mesh = model.handles["rollers"][r].mesh
+        sym = unit_modes(params, "installed", r, roller_kind="modal").bending("x")[:4]
+        fe = fe3d_unit_modes(params, "installed", r, n_modes=10)
+        fe_b = fe.bending("x")[:4]
         u = params.unit
-        k6, _ = bearing_stiffness_matrices(
-            float(u[f"{r}_bearing_stiffness_x_n_per_m"]), float(u[f"{r}_bearing_stiffness_z_n_per_m"]),
-            float(u[f"{r}_bearing_tilt_stiffness_n_m_per_rad"]), float(u[f"{r}_bearing_damping_x_n_s_per_m"]),
-            float(u[f"{r}_bearing_damping_z_n_s_per_m"]), float(u[f"{r}_bearing_tilt_damping_n_m_s_per_rad"]),
-            stiffening_factor=factor)
-        fe = fe_reference_modes(mesh, 14, [k6, k6], seat="average")
-        fe_b = bending_frequencies_hz(fe.frequencies_hz, fe.axis_displacement, min_hz=EXCLUDE_BELOW_HZ)[:4]
         geo = RollerGeometry.from_params(p)
         k_x = float(u[f"{r}_bearing_stiffness_x_n_per_m"]) * factor
         k_t = float(u[f"{r}_bearing_tilt_stiffness_n_m_per_rad"]) * factor
@@ -353,7 +467,7 @@ def modes_summary_modal(params: ColourUnitParams) -> dict[str, Any]:
             "modal_x_hz": [float(v) for v in sym], "fe3d_hz": [float(v) for v in fe_b],
             "modal_vs_fe3d_pct": [_pct(float(a), float(b)) for a, b in zip(sym[:n], fe_b[:n])],
             "timoshenko_x_hz": [float(v) for v in beam], "seed_hz": seed[f"{r}_installed_hz"]["value"],
-            "fe3d_dof": int(fe.info.get("n_dof", 0)), "fe3d_solve_s": float(fe.info.get("solve_time_s", float("nan"))),
+            "fe3d_dof": int(fe.info["n_dof"]), "fe3d_solve_s": float(fe.info["wall_time_s"]),
         }
     con = unit_modes(params, "contact", "press", n_modes=16, roller_kind="modal")
     out["contact"] = {"modes_x": con.rows("x")[:4], "seed_hz": seed["contact_hz"]["value"]}

@@ -27,9 +27,11 @@ import numpy as np
 from flexmbs.models.base import Model, ModelError
 from flexmbs.models.parameters import ParameterSet
 
-__all__ = ["Excitation", "build_colour_unit", "ROLLER_KINDS", "ColourUnitParams", "load_colour_unit_params", "nip_forces_now_n"]
+__all__ = ["Excitation", "build_colour_unit", "ROLLER_KINDS", "MODAL_OPTIONS", "ColourUnitParams", "load_colour_unit_params", "nip_forces_now_n"]
 
 ROLLER_KINDS = ("chain", "modal")
+MODAL_OPTIONS = ("n_modes", "mode_kind", "mesh_size_m", "mesh_preset", "marker_nodes", "damping_ratio")
+"""Keyword options of the modal roller that ``build_colour_unit(roller_options=...)`` passes on."""
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,7 @@ def build_colour_unit(
     sensor_y_m: tuple[float, ...] | None = None,
     roller_kind: str = "chain",
     user_functions: str = "symbolic",
+    roller_options: dict[str, Any] | None = None,
 ) -> Model:
     """Build the colour unit (or one roller of it) as an Exudyn system.
 
@@ -117,9 +120,14 @@ def build_colour_unit(
         Axial positions of the virtual triaxial accelerometers on each roller
         (default: 9 equally spaced over the body).
     roller_kind
-        ``"chain"`` (rigid-body chain). The modal (CMS) roller plugs in here.
+        ``"chain"`` (rigid-body chain, ``n_segments``) or ``"modal"`` (FFRF/CMS
+        roller, :func:`~flexmbs.models.roller_modal.add_roller_modal`).
     user_functions
         ``"symbolic"`` (C++) or ``"python"`` for the nip law.
+    roller_options
+        Options of the modal roller (:data:`MODAL_OPTIONS`: ``n_modes``,
+        ``mode_kind``, ``mesh_size_m``, ``mesh_preset``, ``marker_nodes``,
+        ``damping_ratio``); only with ``roller_kind="modal"``.
 
     Returns
     -------
@@ -146,6 +154,12 @@ def build_colour_unit(
         raise ModelError("the nip contact needs both rollers")
     if not isinstance(n_segments, int) or n_segments < 1:
         raise ModelError(f"n_segments = {n_segments!r}; must be an integer >= 1")
+    roller_options = dict(roller_options or {})
+    if roller_options and roller_kind != "modal":
+        raise ModelError(f"roller options {sorted(roller_options)} apply to the modal roller only (roller kind '{roller_kind}')")
+    unknown = sorted(set(roller_options) - set(MODAL_OPTIONS))
+    if unknown:
+        raise ModelError(f"unknown modal roller option(s) {', '.join(unknown)}; allowed: {', '.join(MODAL_OPTIONS)}")
     exc = excitation or Excitation()
     n_springs = int(round(float(unit["nip_spring_count"])))
     if n_springs < 1 or abs(n_springs - float(unit["nip_spring_count"])) > 1e-9:
@@ -170,7 +184,8 @@ def build_colour_unit(
             from flexmbs.models.roller_modal import add_roller_modal
 
             stations = [*nip_spring_positions_m(float(unit["print_width_m"]), n_springs)[0], *(sensor_y_m or ())]
-            chains[r] = add_roller_modal(mbs, params_of[r], origin_m=origin_of[r], name=r, section_y_m=stations)
+            chains[r] = add_roller_modal(mbs, params_of[r], origin_m=origin_of[r], name=r, section_y_m=stations,
+                                         **roller_options)
             continue
         chains[r] = add_roller_chain(mbs, params_of[r], n_segments=n_segments, journal_bodies=journal_bodies,
                                      origin_m=origin_of[r], name=r)
@@ -201,8 +216,8 @@ def build_colour_unit(
         y_c, dy = nip_spring_positions_m(float(unit["print_width_m"]), n_springs)
         laws: dict[float, Any] = {}  # one recorded law per distinct width share (all equal by default): it holds no state
         for i, (y, share) in enumerate(zip(y_c, dy)):
-            m_p = chains["press"].marker_at(mbs, float(y))
-            m_a = chains["anilox"].marker_at(mbs, float(y))
+            m_p = chains["press"].position_marker_at(mbs, float(y))
+            m_a = chains["anilox"].position_marker_at(mbs, float(y))
             law_i = laws.get(float(share))
             if law_i is None:
                 law_i = laws[float(share)] = nip_spring_user_function(
@@ -235,15 +250,15 @@ def build_colour_unit(
 
         if exc.roller not in chains:
             raise ModelError(f"hammer on '{exc.roller}', which is not built")
-        handles["hammer"] = hammer_load(mbs, chains[exc.roller].marker_at(mbs, exc.y_m), exc.direction,
+        handles["hammer"] = hammer_load(mbs, chains[exc.roller].position_marker_at(mbs, exc.y_m), exc.direction,
                                         float(unit["hammer_peak_force_n"]), float(unit["hammer_duration_s"]), exc.t0_s)
     elif exc.kind in ("pair", "runout"):
         if len(chains) < 2:
             raise ModelError(f"excitation '{exc.kind}' acts between both rollers")
         from flexmbs.models.linearize import hammer_load
 
-        m_p = chains["press"].marker_at(mbs, 0.0)
-        m_a = chains["anilox"].marker_at(mbs, 0.0)
+        m_p = chains["press"].position_marker_at(mbs, 0.0)
+        m_a = chains["anilox"].position_marker_at(mbs, 0.0)
         if exc.kind == "pair":
             f0, dur = float(unit["hammer_peak_force_n"]), float(unit["hammer_duration_s"])
             handles["pair"] = (hammer_load(mbs, m_p, (-1.0, 0.0, 0.0), f0, dur, exc.t0_s),
@@ -274,7 +289,8 @@ def build_colour_unit(
         kind="colour_unit",
         params=unit,
         options={"n_segments": n_segments, "journal_bodies": journal_bodies, "rollers": list(rollers), "contact": contact,
-                 "installed": installed, "excitation": exc.kind, "roller_kind": roller_kind, "user_functions": user_functions},
+                 "installed": installed, "excitation": exc.kind, "roller_kind": roller_kind, "user_functions": user_functions,
+                 "roller_options": roller_options},
         system_container=sc,
         mbs=mbs,
         sensors=sensors,

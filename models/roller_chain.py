@@ -297,6 +297,10 @@ class RollerChain:
             self._markers[key] = int(mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.bodies[i], localPosition=local)))
         return self._markers[key]
 
+    def position_marker_at(self, mbs: Any, y_m: float) -> int:
+        """The marker of a point load or spring at the axis point ``y_m``: :meth:`marker_at` (a rigid body marker)."""
+        return self.marker_at(mbs, y_m)
+
     def sensor_at(self, mbs: Any, y_m: float, output: str = "Acceleration") -> int:
         """A ``SensorBody`` (``storeInternal=True``, no file) at the axis point ``y_m``.
 

@@ -52,11 +52,19 @@ linearisation; the roller is non-rotating, EXUDYN_NOTES), gravity off. The
 reference node is free: the bearings (:func:`flexmbs.models.bearings.add_bearing`,
 with their weak axial and torsional restraints) hold it. Per-mode damping
 through ``dampingMatrixReduced`` (``D = M Phi diag(2 zeta omega) Phi^T M`` of
-the reduced body, :func:`flexmbs.models.arm_flexible.modal_damping_matrix`);
-default ``zeta = beta omega_1 / 2`` (``chain_damping_beta_s`` at the first
-free-free bending frequency of the Timoshenko beam): the chain's damping at
-its first mode, the same for every mode (the chain's ``beta K`` grows with
-frequency).
+the reduced body, :func:`flexmbs.models.arm_flexible.modal_damping_matrix`)
+when ratios are given; by default the chain's own law, ``D = beta K`` of the
+reduced body (``chain_damping_beta_s``, so ``zeta_k = beta omega_k / 2`` grows
+with frequency as in the chain's ``beta K`` connectors), so that chain and
+modal roller are damped alike.
+
+Markers and sensors sit on *axis nodes* (:meth:`RollerModal.axis_node_at`):
+virtual mesh nodes appended to the body's mode basis whose modal
+displacement is the section's weighted mean translation (plus its rotation
+times a lever arm). A marker on one such node moves, to first order, exactly
+as one on the hundreds of section nodes (tested on the linearised colour
+unit), and Exudyn no longer sums those nodes at every evaluation: a colour
+unit transient with 16 nip springs ran about 60 times faster.
 
 Cache. Mesh + matrices + sections (folder ``roller_mesh``) and mode bases
 (``roller_modes``) are stored as plain ``.npz`` in ``$FLEXMBS_CACHE_DIR``
@@ -92,6 +100,7 @@ from flexmbs.models.roller_geometry import GEOMETRY_KEYS, RollerGeometry
 __all__ = [
     "CODE_VERSION",
     "MODE_KINDS",
+    "MARKER_NODES",
     "MESH_PRESETS",
     "DEFAULT_N_MODES",
     "DEFAULT_MESH_SIZE_M",
@@ -105,7 +114,10 @@ __all__ = [
     "mesh_cache_key",
     "build_roller_modes",
     "add_roller_modal",
+    "stiffness_proportional_damping",
     "fe_reference_modes",
+    "fe_reference_unit_modes",
+    "FEUnitModes",
     "bending_frequencies_hz",
     "modal_roller_modes",
 ]
@@ -117,6 +129,7 @@ DEFAULT_N_MODES = 8
 DEFAULT_MESH_SIZE_M = 0.06
 DEFAULT_MESH_PRESET = "coarse"
 SENSOR_OUTPUTS = ("Acceleration", "Displacement", "Position", "Velocity")
+MARKER_NODES = ("axis", "mesh")
 _DIRECTIONS = {"x": 0, "y": 1, "z": 2}
 _MERGE_M = 1.0e-3
 """Stations closer than this are merged (a thinner slice would force tiny elements)."""
@@ -585,7 +598,10 @@ class RollerModal:
     damping: dict[str, Any]
     info: dict[str, Any]
     cms: Any = field(default=None, repr=False)
+    marker_nodes: str = "axis"
     _markers: dict[float, int] = field(default_factory=dict, repr=False)
+    _position_markers: dict[float, int] = field(default_factory=dict, repr=False)
+    _axis_nodes: dict[tuple[float, ...], int] = field(default_factory=dict, repr=False)
     _accel_state: dict[str, Any] = field(default_factory=dict, repr=False)
     _keep: list[Any] = field(default_factory=list, repr=False)
 
@@ -639,18 +655,100 @@ class RollerModal:
         phi = self.modes.basis
         return np.vstack([weights @ phi[3 * nodes + c, :] for c in range(3)])
 
+    def rotation_matrix_at(self, y_m: float) -> np.ndarray:
+        """(3, n_columns): body-frame small rotation of the cross-section at ``y_m`` per modal coordinate.
+
+        The weighted least-squares rotation of the section nodes (the map the 3D FE
+        reference uses for ``seat="average"``); between two stations both sections,
+        interpolated linearly like :meth:`modal_matrix_at`.
+        """
+        y_local = float(y_m) - float(self.origin_m[1])
+        self.mesh.weights_at(y_local)  # range check
+        phi = self.modes.basis
+        mesh = self.mesh
+
+        def at_station(i: int) -> np.ndarray:
+            _, r = _section_maps(mesh, i)
+            return r @ phi[_dof_indices(mesh.section_nodes[i]), :]
+
+        i = mesh.section_index(y_local)
+        if i is not None:
+            return at_station(i)
+        b = int(np.searchsorted(mesh.section_y_m, y_local))
+        t = (y_local - mesh.section_y_m[b - 1]) / (mesh.section_y_m[b] - mesh.section_y_m[b - 1])
+        return (1.0 - t) * at_station(b - 1) + t * at_station(b)
+
+    def axis_node_at(self, mbs: Any, y_m: float, arm_m: Sequence[float] = (0.0, 0.0, 0.0)) -> int:
+        """Index of an *axis node*: a virtual mesh node at the body-frame point ``(0, y, 0) + arm_m``.
+
+        The node is a row block appended to the body's ``modeBasis`` and
+        ``referencePositions``: its modal displacement is the section's weighted
+        mean translation plus its small rotation times ``arm_m``,
+        ``T + skew(R) arm``, linear in the modal coordinates like every mesh
+        node. A marker or sensor on it costs one node instead of the hundreds
+        of the section (which the solver would otherwise sum at every
+        evaluation); to first order it moves exactly as the weighted section.
+        Add axis nodes before :meth:`Assemble`; cached per point.
+        """
+        arm = np.asarray(arm_m, dtype=float).reshape(3)
+        key = (round(float(y_m), 9), *(round(float(v), 9) for v in arm))
+        if key not in self._axis_nodes:
+            rows = self.modal_matrix_at(y_m) - _skew(arm) @ self.rotation_matrix_at(y_m)
+            basis = np.asarray(mbs.GetObjectParameter(self.body, "modeBasis"))
+            ref = np.asarray(mbs.GetObjectParameter(self.body, "referencePositions"), dtype=float)
+            index = basis.shape[0] // 3
+            point = np.array([0.0, float(y_m) - float(self.origin_m[1]), 0.0]) + arm
+            mbs.SetObjectParameter(self.body, "modeBasis", np.vstack([basis, rows]))
+            mbs.SetObjectParameter(self.body, "referencePositions", np.concatenate([ref, point]))
+            self._axis_nodes[key] = int(index)
+        return self._axis_nodes[key]
+
     def marker_at(self, mbs: Any, y_m: float) -> int:
-        """A ``MarkerSuperElementRigid`` at the axis point ``y_m`` (weighted section nodes; cached per position)."""
+        """A ``MarkerSuperElementRigid`` at the axis point ``y_m`` (cached per position).
+
+        ``marker_nodes == "axis"`` (default): on six axis nodes at
+        ``+-radius`` along x, y and z around the point (:meth:`axis_node_at`),
+        whose mean is the point and whose rigid motion is the section's
+        translation and rotation. ``"mesh"``: on the weighted section nodes
+        themselves (plus the marker's offset). Both give the same linearised
+        system (tested); the first costs 6 nodes instead of the section's.
+        """
         import exudyn.itemInterface as eii
 
         key = round(float(y_m), 9)
         if key not in self._markers:
             nodes, weights, offset = self.interface_at(y_m)
+            if self.marker_nodes == "axis":
+                a = float(self.radius_m)
+                arms = [s * a * e for e in np.eye(3) for s in (1.0, -1.0)]
+                nodes = np.array([self.axis_node_at(mbs, y_m, arm) for arm in arms])
+                weights = np.full(len(arms), 1.0 / len(arms))
+                offset = np.zeros(3)
             self._markers[key] = int(mbs.AddMarker(eii.MarkerSuperElementRigid(
                 bodyNumber=self.body, meshNodeNumbers=[int(n) for n in nodes],
                 weightingFactors=[float(w) for w in weights], offset=[float(v) for v in offset],
                 name=f"{self.name}_axis_{key:+.6f}")))
         return self._markers[key]
+
+    def position_marker_at(self, mbs: Any, y_m: float) -> int:
+        """A ``MarkerSuperElementPosition`` at the axis point ``y_m`` (point loads, the nip springs; cached).
+
+        One axis node (:meth:`axis_node_at`) with ``marker_nodes == "axis"``, else
+        the weighted section nodes (whose mean is on the axis to mesh accuracy,
+        :meth:`interface_at`; a position marker has no offset).
+        """
+        import exudyn.itemInterface as eii
+
+        key = round(float(y_m), 9)
+        if key not in self._position_markers:
+            if self.marker_nodes == "axis":
+                nodes, weights = np.array([self.axis_node_at(mbs, y_m)]), np.ones(1)
+            else:
+                nodes, weights, _ = self.interface_at(y_m)
+            self._position_markers[key] = int(mbs.AddMarker(eii.MarkerSuperElementPosition(
+                bodyNumber=self.body, meshNodeNumbers=[int(n) for n in nodes],
+                weightingFactors=[float(w) for w in weights], name=f"{self.name}_point_{key:+.6f}")))
+        return self._position_markers[key]
 
     def reference_point_m(self, y_m: float) -> np.ndarray:
         """Global reference position of the axis point ``y_m``."""
@@ -659,9 +757,12 @@ class RollerModal:
     def sensor_at(self, mbs: Any, y_m: float, output: str = "Acceleration") -> int:
         """A sensor (``storeInternal=True``, no file) of the axis point ``y_m`` (global x, y, z components).
 
-        ``"Position"``, ``"Displacement"``, ``"Velocity"``: ``SensorMarker`` on
-        :meth:`marker_at`. ``"Acceleration"`` (markers give none in Exudyn
-        1.13.6): a ``SensorUserFunction`` evaluating the exact kinematics of the
+        ``marker_nodes == "axis"`` (default): a ``SensorSuperElement`` on the
+        axis node of ``y_m`` (:meth:`axis_node_at`; evaluated in C++, every
+        output). ``"mesh"``: ``"Position"``, ``"Displacement"``, ``"Velocity"``
+        from a ``SensorMarker`` on :meth:`marker_at`; ``"Acceleration"``
+        (markers give none in Exudyn 1.13.6) from a Python ``SensorUserFunction``
+        evaluating the exact kinematics of the
         body-frame point ``r = x + Phi q`` from the reference node and the modal
         coordinates, ``a = a0 + alpha x A r + omega x (omega x A r)
         + 2 omega x A Phi q' + A Phi q''`` (one node read per roller and time).
@@ -671,6 +772,10 @@ class RollerModal:
 
         if output not in SENSOR_OUTPUTS:
             raise ModelError(f"sensor output '{output}' is not allowed; allowed: {', '.join(SENSOR_OUTPUTS)}")
+        if self.marker_nodes == "axis":
+            return int(mbs.AddSensor(eii.SensorSuperElement(
+                bodyNumber=self.body, meshNodeNumber=self.axis_node_at(mbs, y_m),
+                outputVariableType=getattr(exu.OutputVariableType, output), storeInternal=True, writeToFile=False)))
         if output != "Acceleration":
             return int(mbs.AddSensor(eii.SensorMarker(markerNumber=self.marker_at(mbs, y_m),
                                                       outputVariableType=getattr(exu.OutputVariableType, output),
@@ -752,14 +857,21 @@ class RollerModal:
         return out
 
 
-def _default_damping_ratio(params: ParameterSet, geometry: RollerGeometry) -> float:
-    from flexmbs.models.timoshenko_fe import roller_beam_modes
+def stiffness_proportional_damping(mass: np.ndarray, stiffness: np.ndarray, beta_s: float
+                                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``D = beta K`` of a reduced body (the chain's damping law), with its modal frequencies and ratios.
 
-    beta = float(params["chain_damping_beta_s"])
-    if beta == 0.0:
-        return 0.0
-    f1 = float(roller_beam_modes(geometry, 1).frequencies_hz[0])
-    return 0.5 * beta * 2.0 * math.pi * f1
+    Returns
+    -------
+    damping, frequencies_hz, zeta
+        ``beta K``, the reduced body's modal frequencies and ``zeta_k = beta omega_k / 2``.
+    """
+    import scipy.linalg
+
+    w2 = scipy.linalg.eigh(stiffness, mass, eigvals_only=True)
+    omega = np.sqrt(np.abs(w2))
+    k = np.asarray(stiffness, dtype=float)
+    return float(beta_s) * 0.5 * (k + k.T), omega / (2.0 * math.pi), 0.5 * float(beta_s) * omega
 
 
 def add_roller_modal(
@@ -775,6 +887,7 @@ def add_roller_modal(
     mesh_preset: str | None = None,
     mesh_order: int = 2,
     damping_ratio: float | Sequence[float] | None = None,
+    marker_nodes: str = "axis",
     use_cache: bool = True,
     show_graphics: bool = False,
 ) -> RollerModal:
@@ -802,7 +915,14 @@ def add_roller_modal(
         Extra section stations, *global* y (e.g. the nip spring positions).
     damping_ratio
         Per-mode damping ratio(s) of the reduced body, in its frequency order
-        (last value repeated); None: ``beta omega_1 / 2`` (module docstring).
+        (last value repeated); None: the chain's law ``D = beta K`` on the reduced
+        body (``chain_damping_beta_s``; ``zeta_k = beta omega_k / 2``, module docstring).
+    marker_nodes
+        ``"axis"`` (default): markers and sensors on virtual axis nodes
+        (:meth:`RollerModal.axis_node_at`; one node per point, fast) or
+        ``"mesh"``: on the weighted section nodes (the interface as meshed;
+        same linearised system, tens of times slower in a transient with many
+        interface points).
     use_cache
         Use the disk cache for mesh and modes.
     show_graphics
@@ -821,6 +941,8 @@ def add_roller_modal(
     origin = np.asarray(origin_m, dtype=float).reshape(-1)
     if origin.size != 3 or not np.all(np.isfinite(origin)):
         raise ModelError(f"{name}: origin_m must be 3 finite numbers, got {origin_m!r}")
+    if marker_nodes not in MARKER_NODES:
+        raise ModelError(f"{name}: marker_nodes = {marker_nodes!r} is not allowed; allowed: {', '.join(MARKER_NODES)}")
     extra = [float(y) - float(origin[1]) for y in section_y_m]
     mesh_size_m = DEFAULT_MESH_SIZE_M if mesh_size_m is None else mesh_size_m
     mesh_preset = DEFAULT_MESH_PRESET if mesh_preset is None else mesh_preset
@@ -834,8 +956,11 @@ def add_roller_modal(
     item = cms.AddObjectFFRFreducedOrder(mbs, positionRef=[float(v) for v in origin], name=name,
                                          color=[0.6, 0.6, 0.65, 1.0])
     geometry = mesh.geometry
-    ratios = _default_damping_ratio(params, geometry) if damping_ratio is None else damping_ratio
-    damp, freq_hz, zeta = modal_damping_matrix(cms.massMatrixReduced, cms.stiffnessMatrixReduced, ratios)
+    if damping_ratio is None:
+        damp, freq_hz, zeta = stiffness_proportional_damping(cms.massMatrixReduced, cms.stiffnessMatrixReduced,
+                                                             float(params["chain_damping_beta_s"]))
+    else:
+        damp, freq_hz, zeta = modal_damping_matrix(cms.massMatrixReduced, cms.stiffnessMatrixReduced, damping_ratio)
     if np.any(zeta > 0):
         dmc = exu.MatrixContainer()
         dmc.SetWithDenseMatrix(damp, useDenseMatrix=True)
@@ -863,6 +988,7 @@ def add_roller_modal(
         bearing_y_m=(float(geometry.bearing_y_m[0] + origin[1]), float(geometry.bearing_y_m[1] + origin[1])),
         radius_m=geometry.body_outer_radius_m,
         damping={"frequencies_hz": freq_hz.tolist(), "zeta": zeta.tolist()}, info=info, cms=cms,
+        marker_nodes=marker_nodes,
     )
     info["build_time_s"] = time.perf_counter() - t0
     return roller
@@ -947,11 +1073,7 @@ def fe_reference_modes(mesh: RollerMesh, n: int = 12, bearing_stiffness: Sequenc
         seats = mesh.seat_indices()
         if seat == "average":
             for i, kb in zip(seats, mats):
-                tt, rr = _section_maps(mesh, i)
-                dofs = _dof_indices(mesh.section_nodes[i])
-                b = np.vstack([tt, rr])
-                rows, cols = np.meshgrid(dofs, dofs, indexing="ij")
-                k = k + sp.csr_matrix(((b.T @ kb @ b).ravel(), (rows.ravel(), cols.ravel())), shape=(n3, n3))
+                k = k + _seat_spring(mesh, i, kb, 0, n3)
         else:
             seat_dofs = np.concatenate([_dof_indices(mesh.section_nodes[i]) for i in seats])
             free = np.setdiff1d(np.arange(n3), seat_dofs)
@@ -994,6 +1116,107 @@ def fe_reference_modes(mesh: RollerMesh, n: int = 12, bearing_stiffness: Sequenc
             axis[i, c] = w @ vec[3 * nodes + c, :]
     return FEModes(f[n_rigid:], axis, {"n_dof": int(k.shape[0]), "seat": seat if not free_free else "free",
                                        "solve_time_s": time.perf_counter() - t0})
+
+
+@dataclass
+class FEUnitModes:
+    """Eigenmodes of several rollers' full 3D FE models coupled by bearing and nip springs.
+
+    Attributes
+    ----------
+    frequencies_hz
+        Ascending.
+    axis_displacement
+        Per roller, ``(n_stations, 3, n_modes)`` weighted section-mean displacement
+        (the rollers' own station lists, roller frame ``y``).
+    info
+        ``n_dof``, ``solve_time_s``, ``n_nip_springs``.
+    """
+
+    frequencies_hz: np.ndarray
+    axis_displacement: list[np.ndarray]
+    info: dict[str, Any]
+
+
+def _seat_spring(mesh: RollerMesh, i: int, kb: np.ndarray, offset: int, n_total: int):
+    """Sparse ``B^T K_b B`` of a 6x6 spring on station ``i``'s weighted mean translation and rotation."""
+    tt, rr = _section_maps(mesh, i)
+    dofs = offset + _dof_indices(mesh.section_nodes[i])
+    b = np.vstack([tt, rr])
+    rows, cols = np.meshgrid(dofs, dofs, indexing="ij")
+    return sp.csr_matrix(((b.T @ kb @ b).ravel(), (rows.ravel(), cols.ravel())), shape=(n_total, n_total))
+
+
+def fe_reference_unit_modes(meshes: Sequence[RollerMesh], bearing_stiffness: Sequence[Sequence[np.ndarray]],
+                            nip_springs: Sequence[tuple[float, float, float]], n: int = 12,
+                            direction: str = "x") -> FEUnitModes:
+    """Full 3D FE eigenmodes of rollers on their bearings, coupled by linear nip springs (the in-contact reference).
+
+    The rollers keep their own frames (they are parallel and only translated,
+    so the global axes are the same). Each bearing spring acts on its seat's
+    weighted mean translation and least-squares rotation (``seat="average"``
+    of :func:`fe_reference_modes`); each nip spring of stiffness ``k`` acts on
+    the ``direction`` component of the weighted section means of the two
+    rollers, ``k (u_0 - u_1)^2 / 2``, as the multibody nip spring between the
+    two axis markers does to first order (its geometric stiffness ``F/L``
+    across the line, about 1e-4 of the bearings', is left out).
+
+    Parameters
+    ----------
+    meshes
+        Two (or more) meshed rollers; the nip positions must be mesh stations.
+    bearing_stiffness
+        Per roller, two 6x6 matrices (one per seat; :func:`fe_reference_modes`).
+    nip_springs
+        ``(y_0, y_1, k)``: station ``y`` (roller frame) on roller 0 and on roller 1, and the
+        tangent stiffness [N/m] (e.g. the nip law's slope at the static overlap).
+    n
+        Modes returned.
+    direction
+        The nip line, ``"x"`` (default).
+    """
+    if len(meshes) != 2 or len(bearing_stiffness) != 2:
+        raise ModelError("fe_reference_unit_modes: need two meshes and two pairs of bearing matrices")
+    if direction not in _DIRECTIONS:
+        raise ModelError(f"direction '{direction}' is not allowed; allowed: x, y, z")
+    if int(n) != n or n < 1:
+        raise ModelError(f"n = {n!r}; must be an integer >= 1")
+    t0 = time.perf_counter()
+    sizes = [3 * m.n_nodes for m in meshes]
+    offsets = [0, sizes[0]]
+    n_total = sum(sizes)
+    k = sp.block_diag([m.stiffness for m in meshes], format="csr")
+    mass = sp.block_diag([m.mass for m in meshes], format="csr")
+    for mesh, mats, off in zip(meshes, bearing_stiffness, offsets):
+        mats = [np.asarray(b, dtype=float) for b in mats]
+        if len(mats) != 2 or any(b.shape != (6, 6) for b in mats):
+            raise ModelError(f"{mesh.name}: bearing_stiffness needs two 6x6 matrices (one per seat)")
+        for i, kb in zip(mesh.seat_indices(), mats):
+            k = k + _seat_spring(mesh, i, kb, off, n_total)
+    c = _DIRECTIONS[direction]
+    for y0, y1, k_n in nip_springs:
+        g = sp.lil_matrix((1, n_total))
+        for sign, mesh, off, y in ((1.0, meshes[0], offsets[0], y0), (-1.0, meshes[1], offsets[1], y1)):
+            i = mesh.section_index(float(y))
+            if i is None:
+                raise ModelError(f"{mesh.name}: nip spring at y = {y:g} m is not a mesh station")
+            nodes, w = mesh.section_nodes[i], mesh.section_weights[i]
+            for node, wi in zip(nodes, w):
+                g[0, off + 3 * int(node) + c] += sign * wi
+        g = g.tocsr()
+        k = k + float(k_n) * (g.T @ g)
+    lam, vec = _shift_invert_eigs(k.tocsr(), mass, int(n), -(2.0 * math.pi) ** 2)
+    f = np.sqrt(np.abs(lam)) / (2.0 * math.pi)
+    axes = []
+    for mesh, off in zip(meshes, offsets):
+        axis = np.zeros((mesh.section_y_m.size, 3, vec.shape[1]))
+        for i in range(mesh.section_y_m.size):
+            nodes, w = mesh.section_nodes[i], mesh.section_weights[i]
+            for cc in range(3):
+                axis[i, cc] = w @ vec[off + 3 * nodes + cc, :]
+        axes.append(axis)
+    return FEUnitModes(f, axes, {"n_dof": int(n_total), "solve_time_s": time.perf_counter() - t0,
+                                 "n_nip_springs": len(nip_springs)})
 
 
 def bending_frequencies_hz(frequencies_hz: np.ndarray, axis_displacement: np.ndarray, pair_tolerance: float = 0.01,

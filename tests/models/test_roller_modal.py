@@ -351,10 +351,15 @@ def test_per_mode_damping_is_set_on_the_reduced_body(press):
     w2, phi = scipy.linalg.eigh(k, m)
     np.testing.assert_allclose(phi.T @ d @ phi, np.diag(2 * np.asarray(roller.damping["zeta"]) * np.sqrt(w2)),
                                atol=1e-9 * np.abs(d).max())
+    # Default: the chain's law D = beta K on the reduced body, so zeta_k = beta omega_k / 2 grows with frequency.
     default = rm.add_roller_modal(mbs, press, 4, name="second", **FAST)
-    beam_f1 = tf.roller_beam_modes(RollerGeometry.from_params(press), 1).frequencies_hz[0]
-    assert default.damping["zeta"][0] == pytest.approx(0.5 * float(press["chain_damping_beta_s"]) * 2 * math.pi * beam_f1)
-    assert len(set(default.damping["zeta"])) == 1  # the same ratio for every mode
+    beta = float(press["chain_damping_beta_s"])
+    d = np.asarray(mbs.GetObject(default.body)["dampingMatrixReduced"].GetPythonObject(), dtype=float)
+    np.testing.assert_allclose(d, beta * default.cms.stiffnessMatrixReduced, rtol=1e-12,
+                               atol=1e-12 * beta * np.abs(default.cms.stiffnessMatrixReduced).max())
+    w = 2 * math.pi * np.asarray(default.damping["frequencies_hz"])
+    np.testing.assert_allclose(default.damping["zeta"], 0.5 * beta * w, rtol=1e-12)
+    assert default.damping["zeta"][-1] > 2 * default.damping["zeta"][0]
 
 
 # ----------------------------------------------------------------------------
