@@ -137,11 +137,28 @@ def _unit_params(args: argparse.Namespace):
 
     if args.roller not in ("chain", "modal"):
         raise CliError(f"--roller {args.roller}: allowed: chain, modal")
-    if args.roller == "modal" and args.command != "modes":
-        raise CliError(f"--roller modal: available for 'flexmbs modes' only in this version")
+    if args.roller != "modal" and (args.modes is not None or args.mode_kind is not None):
+        raise CliError("--modes / --mode-kind: only with --roller modal")
+    if args.modes is not None and args.modes < 1:
+        raise CliError(f"--modes {args.modes}: must be >= 1")
     if args.n_segments < 1:
         raise CliError(f"--n-segments {args.n_segments}: must be >= 1")
     return load_colour_unit_params(args.press, args.anilox, args.params, parse_overrides(args.set or []))
+
+
+def _roller_kw(args: argparse.Namespace) -> dict:
+    """``roller_kind`` and ``roller_options`` for the app functions from --roller, --modes, --mode-kind."""
+    if args.roller != "modal":
+        return {}
+    options = {k: v for k, v in (("n_modes", args.modes), ("mode_kind", args.mode_kind)) if v is not None}
+    return {"roller_kind": "modal", "roller_options": options}
+
+
+def _fe_quiet(args: argparse.Namespace):
+    """Exudyn's FE helpers print progress on stdout: send it to stderr for modal rollers (stdout stays JSON)."""
+    import contextlib
+
+    return contextlib.redirect_stdout(sys.stderr) if args.roller == "modal" else contextlib.nullcontext()
 
 
 def _emit(args: argparse.Namespace, payload: dict, name: str, extra_files: dict | None = None) -> None:
@@ -178,10 +195,8 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     if args.roller == "modal":
         from flexmbs.app.colour_unit import modes_summary_modal
 
-        import contextlib
-
-        with contextlib.redirect_stdout(sys.stderr):  # FE helpers print progress; keep stdout for --json
-            summary = modes_summary_modal(params)
+        with _fe_quiet(args):
+            summary = modes_summary_modal(params, _roller_kw(args)["roller_options"])
         if not args.json:
             print("colour unit modes, modal (Craig-Bampton FFRF) rollers (Hz; 3D FE of the same mesh on the same bearing springs)")
             for r in ("press", "anilox"):
@@ -189,6 +204,8 @@ def _cmd_modes(args: argparse.Namespace) -> int:
                 print(f"  installed {r:<7} modal x {', '.join(f'{v:.1f}' for v in e['modal_x_hz'][:3])}   3D FE "
                       f"{', '.join(f'{v:.1f}' for v in e['fe3d_hz'][:3])}   Timoshenko {e['timoshenko_x_hz'][0]:.1f}   seed {e['seed_hz'][0]:g}")
             print("  in contact, x: " + ", ".join(f"{m['freq_hz']:.1f} ({m['phase']}, {m['symmetry']})" for m in summary["contact"]["modes_x"]))
+            print("  in contact, x, 3D FE: " + ", ".join(f"{m['freq_hz']:.1f} ({m['phase']}, {m['symmetry']})"
+                                                         for m in summary["contact"]["fe3d_modes_x"]))
         _emit(args, summary, "modes")
         return 0
     summary = modes_summary(params, args.n_segments)
@@ -220,10 +237,13 @@ def _cmd_frf(args: argparse.Namespace) -> int:
     if not (0 < args.f_min_hz < args.f_max_hz):
         raise CliError(f"--f-min-hz {args.f_min_hz} / --f-max-hz {args.f_max_hz}: need 0 < f_min < f_max")
     freq = np.linspace(args.f_min_hz, args.f_max_hz, args.n_freq)
-    res, names = unit_frf(params, args.configuration, args.roller_name, args.n_segments, freq, args.direction)
+    with _fe_quiet(args):
+        res, names = unit_frf(params, args.configuration, args.roller_name, args.n_segments, freq, args.direction,
+                              **_roller_kw(args))
     drive = names.index(f"{args.roller_name if args.configuration != 'contact' else 'press'}_{len(names) // (2 if args.configuration == 'contact' else 1) // 2}_{args.direction}")
     pk = frf_peaks(res, n=4, output=drive)
     payload = {"configuration": args.configuration, "input": f"{args.roller_name} centre, {args.direction}",
+               "roller": args.roller, **({"roller_options": _roller_kw(args)["roller_options"]} if args.roller == "modal" else {}),
                "kind": res.kind, "unit": res.unit, "outputs": names, "drive_point_output": names[drive],
                "drive_point_peaks_hz": pk.freq_hz, "drive_point_peak_magnitudes": pk.magnitude,
                "freq_hz": res.freq_hz, "magnitude": res.magnitude, "phase_rad": res.phase_rad}
@@ -255,7 +275,12 @@ def _cmd_print(args: argparse.Namespace) -> int:
     if not (args.revolutions > 0):
         raise CliError(f"--revolutions {args.revolutions}: must be > 0")
     end = args.revolutions * rep / v
-    run = print_run(params, image, v, end, args.n_segments, args.step_s, formulation=args.formulation)
+    if args.roller == "modal" and args.formulation != "chain":
+        raise CliError(f"--formulation {args.formulation}: the linearised formulation is of the rigid-body chains; "
+                       "use --formulation chain with --roller modal")
+    with _fe_quiet(args):
+        run = print_run(params, image, v, end, args.n_segments, args.step_s, formulation=args.formulation,
+                        **_roller_kw(args))
     st = run.stripes
     payload = {"speed_m_per_min": args.speed_m_min, "end_time_s": end, "revolutions": args.revolutions,
                "contact_loss_share": run.loss.loss_share_any, "contact_loss_share_per_spring": run.loss.loss_share,
@@ -263,7 +288,9 @@ def _cmd_print(args: argparse.Namespace) -> int:
                "min_force_n": run.loss.min_force_n,
                "stripes": {"image_area_lost_share": st.image_area_lost_share, "stripe_count": st.stripe_count,
                            "widest_stripe_m": st.widest_stripe_m, "stripes_s_m": st.stripes_s_m},
-               "wall_time_s": run.result.provenance.get("wall_time_s"), "image": image.source}
+               "wall_time_s": run.result.provenance.get("wall_time_s"), "image": image.source,
+               "roller": args.roller, "formulation": args.formulation,
+               **({"roller_options": _roller_kw(args)["roller_options"]} if args.roller == "modal" else {})}
     if not args.json:
         print(f"print at {args.speed_m_min:g} m/min, {args.revolutions:g} revolutions: contact lost "
               f"{100 * run.loss.loss_share_any:.2f} % of the time, margin {run.loss.margin_min:.2f}, "
@@ -537,7 +564,12 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 
 def _add_unit_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--roller", default="chain", help="roller model: chain (rigid-body chain, default) or modal (Craig-Bampton FFRF; modes only)")
+    p.add_argument("--roller", default="chain",
+                   help="roller model: chain (rigid-body chain, default) or modal (FFRF body of Craig-Bampton modes "
+                        "from a netgen mesh; the first build meshes and caches, about 15 s)")
+    p.add_argument("--modes", type=int, default=None, help="modal roller: retained modes (default 8)")
+    p.add_argument("--mode-kind", choices=["craig_bampton", "free"], default=None,
+                   help="modal roller: Craig-Bampton with the bearing seats as boundaries (default) or free-free modes")
     p.add_argument("--press", default="roller_press_cylinder", help="press cylinder set or TOML file")
     p.add_argument("--anilox", default="roller_anilox", help="anilox roll set or TOML file")
     p.add_argument("--params", default="colour_unit", help="colour unit set (bearings, nip, print) or TOML file")

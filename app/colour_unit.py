@@ -440,7 +440,7 @@ def fe3d_unit_modes(params: ColourUnitParams, configuration: str, roller: str = 
     )
 
 
-def modes_summary_modal(params: ColourUnitParams) -> dict[str, Any]:
+def modes_summary_modal(params: ColourUnitParams, roller_options: dict[str, Any] | None = None) -> dict[str, Any]:
     """Installed bending frequencies of the modal (Craig-Bampton FFRF) rollers beside the 3D FE of the same
     mesh on the same bearing springs, the Timoshenko FE and the seed; and the in-contact modes.
 
@@ -454,8 +454,8 @@ def modes_summary_modal(params: ColourUnitParams) -> dict[str, Any]:
     out: dict[str, Any] = {"roller_kind": "modal", "installed": {}, "contact": {}}
     factor = float(params.unit["bearing_stiffening_factor"])
     for r, p in (("press", params.press), ("anilox", params.anilox)):
-        sym = unit_modes(params, "installed", r, roller_kind="modal").bending("x")[:4]
-        fe = fe3d_unit_modes(params, "installed", r, n_modes=10)
+        sym = unit_modes(params, "installed", r, roller_kind="modal", roller_options=roller_options).bending("x")[:4]
+        fe = fe3d_unit_modes(params, "installed", r, n_modes=10, roller_options=roller_options)
         fe_b = fe.bending("x")[:4]
         u = params.unit
         geo = RollerGeometry.from_params(p)
@@ -469,6 +469,8 @@ def modes_summary_modal(params: ColourUnitParams) -> dict[str, Any]:
             "timoshenko_x_hz": [float(v) for v in beam], "seed_hz": seed[f"{r}_installed_hz"]["value"],
             "fe3d_dof": int(fe.info["n_dof"]), "fe3d_solve_s": float(fe.info["wall_time_s"]),
         }
-    con = unit_modes(params, "contact", "press", n_modes=16, roller_kind="modal")
-    out["contact"] = {"modes_x": con.rows("x")[:4], "seed_hz": seed["contact_hz"]["value"]}
+    con = unit_modes(params, "contact", "press", n_modes=16, roller_kind="modal", roller_options=roller_options)
+    fe_con = fe3d_unit_modes(params, "contact", n_modes=16, roller_options=roller_options)
+    out["contact"] = {"modes_x": con.rows("x")[:4], "fe3d_modes_x": fe_con.rows("x")[:4],
+                      "fe3d_dof": int(fe_con.info["n_dof"]), "seed_hz": seed["contact_hz"]["value"]}
     return out

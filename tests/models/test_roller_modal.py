@@ -367,17 +367,83 @@ def test_per_mode_damping_is_set_on_the_reduced_body(press):
 # ----------------------------------------------------------------------------
 
 
-def test_colour_unit_modes_with_modal_rollers_match_the_chain(monkeypatch):
+def test_colour_unit_modes_with_modal_rollers_match_the_chain():
     from flexmbs.app.colour_unit import unit_modes
     from flexmbs.models.colour_unit import load_colour_unit_params
 
-    monkeypatch.setattr(rm, "DEFAULT_MESH_PRESET", FAST["mesh_preset"])
-    monkeypatch.setattr(rm, "DEFAULT_MESH_SIZE_M", FAST["mesh_size_m"])
     params = load_colour_unit_params()
     chain = unit_modes(params, "installed", "press", n_segments=16, n_modes=4)
-    modal = unit_modes(params, "installed", "press", n_modes=4, roller_kind="modal")
-    assert modal.info["roller_kind"] == "modal"
+    modal = unit_modes(params, "installed", "press", n_modes=4, roller_kind="modal", roller_options=FAST)
+    assert modal.info["roller_kind"] == "modal" and modal.info["roller_options"] == FAST
     np.testing.assert_allclose(modal.bending("x")[:2], chain.bending("x")[:2], rtol=0.01)
+
+
+@pytest.fixture(scope="module")
+def unit_params():
+    from flexmbs.models.colour_unit import load_colour_unit_params
+
+    return load_colour_unit_params()
+
+
+def test_in_contact_modal_unit_matches_the_coupled_3d_fe(unit_params):
+    """Both rollers on their bearings, coupled by the 8 nip springs: CMS (8 modes) vs the full 3D FE of the same
+    meshes with the same springs. Measured on this mesh: in-phase 113.84 / 113.81 Hz, anti-phase 141.60 / 141.60 Hz."""
+    from flexmbs.app.colour_unit import fe3d_unit_modes, unit_modes
+    from flexmbs.studies.dmbs_vs_cms import contact_pair_hz
+
+    fe = fe3d_unit_modes(unit_params, "contact", n_modes=12, roller_options=FAST)
+    modal = unit_modes(unit_params, "contact", n_modes=12, roller_kind="modal", roller_options=FAST)
+    f_fe, f_modal = contact_pair_hz(fe), contact_pair_hz(modal)
+    assert None not in f_fe and None not in f_modal
+    np.testing.assert_allclose(f_modal, f_fe, rtol=0.005)
+    # The nip springs matter: the in-contact pair is neither installed roller's first x mode.
+    inst = [fe3d_unit_modes(unit_params, "installed", r, n_modes=4, roller_options=FAST).bending("x")[0]
+            for r in ("press", "anilox")]
+    assert min(abs(f - g) / g for f in f_fe for g in inst) > 0.05
+
+
+def test_coupled_3d_fe_without_nip_stiffness_is_the_two_installed_rollers(unit_params):
+    from flexmbs.app.colour_unit import bearing_matrices, unit_model
+
+    model = unit_model(unit_params, "contact", roller_kind="modal", roller_options=FAST)
+    rollers = model.handles["rollers"]
+    meshes = [rollers[r].mesh for r in ("press", "anilox")]
+    bearings = [[bearing_matrices(unit_params, r)] * 2 for r in ("press", "anilox")]
+    y = float(model.handles["nip_y_m"][0])
+    coupled = rm.fe_reference_unit_modes(meshes, bearings, [(y, y, 0.0)], n=10)
+    single = np.sort(np.concatenate([rm.fe_reference_modes(m, 10, b).frequencies_hz for m, b in zip(meshes, bearings)]))
+    np.testing.assert_allclose(coupled.frequencies_hz, single[:10], rtol=1e-6)
+    with pytest.raises(ModelError, match="not a mesh station"):
+        rm.fe_reference_unit_modes(meshes, bearings, [(y + 0.0123, y, 1e6)], n=4)
+
+
+def test_axis_node_markers_give_the_same_linearised_unit_as_section_node_markers(unit_params):
+    """Markers on virtual axis nodes vs on the weighted section nodes: the same M, K, D to first order.
+
+    The nip springs' position markers are the same linear map either way (x modes agree to 1e-7; the rocking ones feel the bearing tilt). The bearings'
+    rigid markers differ slightly in the rotation: the axis nodes carry the weighted least-squares rotation of the
+    section (as the 3D FE reference), Exudyn's rigid marker on the section nodes its own weighted estimate; the
+    z modes (tilt-sensitive) differ by 2e-5.
+    """
+    from flexmbs.app.colour_unit import unit_modes
+
+    axis = unit_modes(unit_params, "contact", n_modes=10, roller_kind="modal", roller_options=FAST)
+    mesh = unit_modes(unit_params, "contact", n_modes=10, roller_kind="modal",
+                      roller_options={**FAST, "marker_nodes": "mesh"})
+    assert axis.direction == mesh.direction  # (the phase label of a z mode near the 5 % "only" threshold may flip)
+    np.testing.assert_allclose(axis.bending("x"), mesh.bending("x"), rtol=1e-6)
+    np.testing.assert_allclose(axis.freq_hz, mesh.freq_hz, rtol=1e-4)
+
+
+def test_roller_options_are_checked(unit_params):
+    from flexmbs.app.colour_unit import unit_model
+
+    with pytest.raises(ModelError, match="modal roller only"):
+        unit_model(unit_params, "installed", roller_options={"n_modes": 4})
+    with pytest.raises(ModelError, match="unknown modal roller option"):
+        unit_model(unit_params, "installed", roller_kind="modal", roller_options={"n_mode": 4})
+    with pytest.raises(ModelError, match="marker_nodes"):
+        unit_model(unit_params, "installed", roller_kind="modal", roller_options={**FAST, "marker_nodes": "ring"})
 
 
 # ----------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""The DMBS-vs-CMS study in quick mode: both kinds against the 3D FE, costs, Pareto front and verdict."""
+"""The DMBS-vs-CMS study: the equal-accuracy rule (fast) and the quick run (slow)."""
 
 import json
 
@@ -7,8 +7,18 @@ import pytest
 from flexmbs.studies import dmbs_vs_cms as study
 
 
-# ~55 s with the test run's private (cold) cache; ~19 s warm.
-pytestmark = pytest.mark.slow
+def _row(kind: str, size: int, err: float | None) -> dict:
+    return {"kind": kind, "size": size, "variant": f"{kind} {size}", "max_err_operating_pct": err}
+
+
+def test_converged_variant_skips_a_coarse_variant_that_is_within_tolerance_by_cancellation():
+    rows = [_row("dmbs", 2, 1.3), _row("dmbs", 4, 2.3), _row("dmbs", 8, 0.2), _row("dmbs", 16, 0.3),
+            _row("cms", 6, 0.4), _row("cms", 8, 0.05)]
+    assert study.converged_variant(rows, "dmbs")["size"] == 8
+    assert study.converged_variant(rows, "cms")["size"] == 6
+    rows.append(_row("dmbs", 32, None))  # a variant whose modes could not be classified is not "within"
+    assert study.converged_variant(rows, "dmbs") is None
+    assert study.converged_variant([_row("cms", 6, 3.0), _row("cms", 8, 2.5)], "cms") is None
 
 
 @pytest.fixture(scope="module")
@@ -17,24 +27,35 @@ def quick(tmp_path_factory):
     return out, study.run(out, quick=True)
 
 
-def test_files_and_rows(quick):
+@pytest.mark.slow
+def test_files_rows_and_verdict(quick):
+    """About 70 s: 3D FE references of the default meshes, 6 variants, 0.1 s transients."""
     out, res = quick
-    assert (out / "dmbs_vs_cms.csv").exists() and (out / "error_vs_cost.png").exists()
+    for name in ("dmbs_vs_cms.csv", "reference.csv", "error_vs_cost.png", "prints_side_by_side.png"):
+        assert (out / name).exists(), name
     s = json.loads((out / "dmbs_vs_cms.json").read_text())
     kinds = {(r["kind"], r["size"]) for r in s["rows"]}
-    assert {("dmbs", n) for n in study.CHAIN_N} <= kinds
-    assert {("cms", m) for m in study.CMS_MODES} <= kinds
+    assert {("dmbs", n) for n in study.QUICK_CHAIN_N} | {("cms", m) for m in study.QUICK_CMS_MODES} == kinds
     assert any(r["pareto"] for r in s["rows"])
-    assert all(r["transient_s"] > 0 and r["linear_s"] > 0 for r in s["rows"])
-    assert [i.path for i in res.report_items() if i.path] == ["dmbs_vs_cms.csv", "error_vs_cost.png"]
+    assert all(r["transient_integration_s"] > 0 and r["transient_total_s"] >= r["transient_integration_s"]
+               for r in s["rows"])
+    v = res.verdict
+    assert v["dmbs"] and v["cms"] and v["ratio_total"] > 0
+    assert v["claim_holds"] == (v["ratio_total"] >= study.TARGET_RATIO)
+    assert ("does NOT hold" in v["text"]) != v["claim_holds"]
+    assert [i.path for i in res.report_items() if i.path] == ["dmbs_vs_cms.csv", "reference.csv", "error_vs_cost.png",
+                                                             "prints_side_by_side.png"]
 
 
-def test_both_kinds_converge_to_the_3d_fe(quick):
+@pytest.mark.slow
+def test_both_kinds_converge_to_the_3d_fe_installed_and_in_contact(quick):
     _, res = quick
-    press = {(r["kind"], r["size"]): r for r in res.rows if r["roller"] == "press"}
-    # Converged settings of both kinds: the first two installed x bending modes within 2 % of the 3D FE.
-    assert press[("dmbs", 32)]["max_err_pct"] < study.ACCURACY_PCT
-    assert press[("cms", 16)]["max_err_pct"] < study.ACCURACY_PCT
-    v = res.verdicts[0]
-    assert v["ratio_transient"] is not None and v["ratio_transient"] > 0
-    assert ("holds" in v["text"]) and (v["claim_holds"] == (v["ratio_transient"] >= study.TARGET_RATIO))
+    rows = {(r["kind"], r["size"]): r for r in res.rows}
+    # Converged settings of both kinds: every operating mode within 2 % of the 3D FE.
+    assert rows[("dmbs", 16)]["max_err_operating_pct"] < study.ACCURACY_PCT
+    assert rows[("cms", 8)]["max_err_operating_pct"] < study.ACCURACY_PCT
+    # In contact, the CMS unit reproduces the coupled 3D FE closely (measured 0.03 %).
+    for key in ("contact_in_phase_err_pct", "contact_anti_phase_err_pct"):
+        assert abs(rows[("cms", 8)][key]) < 0.5, key
+    # Same print at the operating point: both kinds agree on whether contact is lost.
+    assert {r["contact_loss_share"] > 0 for r in res.rows if r["size"] >= 8 or r["kind"] == "cms"} in ({True}, {False})
