@@ -32,6 +32,7 @@ bench: $(STAMP)
 	$(PY) bench/colour_unit.py
 	$(PY) bench/sweep.py
 	$(PY) bench/identify.py
+	$(PY) bench/dmbs_vs_cms.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
