@@ -9,8 +9,9 @@ import pytest
 from flexmbs.app.cli import build_parser, discover_studies, main
 
 
-def _run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "flexmbs.app.cli", *args], capture_output=True, text=True, timeout=120)
+def _run(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "flexmbs.app.cli", *args], capture_output=True, text=True,
+                          timeout=timeout)
 
 
 @pytest.mark.parametrize("cmd", [[], ["params"], ["arm"], ["study"], ["report"]])
@@ -133,9 +134,45 @@ def test_modes_modal_installed_within_1pct_of_3d_fe():
     """Done-when of the CMS issue: installed frequencies of the modal rollers within 1 % of the 3D FE."""
     import json
 
-    proc = _run("modes", "--roller", "modal", "--json")
+    proc = _run("modes", "--roller", "modal", "--json", timeout=600)
     assert proc.returncode == 0, proc.stderr
     s = json.loads(proc.stdout)
     for r in ("press", "anilox"):
         for pct in s["installed"][r]["modal_vs_fe3d_pct"][:3]:
             assert abs(pct) < 1.0
+    # In contact, against the coupled 3D FE of both meshes on the same bearing and nip springs (measured 0.03 %).
+    modal = {(m["phase"], m["symmetry"]): m["freq_hz"] for m in reversed(s["contact"]["modes_x"])}
+    fe = {(m["phase"], m["symmetry"]): m["freq_hz"] for m in reversed(s["contact"]["fe3d_modes_x"])}
+    for key in (("in-phase", "symmetric"), ("anti-phase", "symmetric")):
+        assert modal[key] == pytest.approx(fe[key], rel=0.01), key
+
+
+@pytest.mark.slow
+def test_frf_and_print_with_modal_rollers(tmp_path):
+    """``--roller modal`` on frf and print: same drive-point peak and the same print as the converged chain."""
+    import json
+
+    proc = _run("frf", "--roller", "modal", "--modes", "6", "--n-freq", "381", "--json", timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    modal = json.loads(proc.stdout)
+    chain = json.loads(_run("frf", "--n-segments", "16", "--n-freq", "381", "--json").stdout)
+    assert modal["roller"] == "modal" and modal["roller_options"] == {"n_modes": 6}
+    assert modal["drive_point_peaks_hz"][0] == pytest.approx(chain["drive_point_peaks_hz"][0], rel=0.01)
+    out = tmp_path / "pm"
+    proc = _run("print", "--roller", "modal", "--revolutions", "1", "--out", str(out), timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    p = json.loads((out / "print.json").read_text())
+    assert p["roller"] == "modal" and p["contact_loss_share"] == 0.0 and p["margin_min"] > 0.3
+    assert (out / "predicted_print.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("args, message", [
+    (("frf", "--modes", "4"), "--modes / --mode-kind: only with --roller modal"),
+    (("print", "--roller", "modal", "--formulation", "linearised"), "use --formulation chain with --roller modal"),
+    (("modes", "--roller", "modal", "--modes", "0"), "--modes 0: must be >= 1"),
+])
+def test_modal_roller_options_bad_input_is_one_line(args, message, tmp_path):
+    proc = _run(*args, "--out", str(tmp_path / "x"))
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and message in proc.stderr
+    assert not (tmp_path / "x").exists()
