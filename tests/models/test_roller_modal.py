@@ -435,6 +435,46 @@ def test_axis_node_markers_give_the_same_linearised_unit_as_section_node_markers
     np.testing.assert_allclose(axis.freq_hz, mesh.freq_hz, rtol=1e-4)
 
 
+def test_hammer_test_on_the_modal_roller_matches_its_linear_frf(unit_params):
+    """Drop-in check of excitation, sensors and linear analysis with the modal roller: a simulated impact on the
+    installed press (C++ acceleration sensors on axis nodes, H1) against the FRF from the linearised M, K, D."""
+    from flexmbs.app import linear as L
+    from flexmbs.app.colour_unit import unit_linear
+    from flexmbs.app.hammer import HammerExcitation, MeasurementPoint, simulate_hammer_test
+    from flexmbs.models.colour_unit import Excitation, build_colour_unit
+    from flexmbs.models.solver import solver_settings
+
+    u = unit_params.unit
+    y_drive, y_transfer = 0.30, -0.65
+    hammer = HammerExcitation(y_m=y_drive, peak_force_n=float(u["hammer_peak_force_n"]),
+                              duration_s=float(u["hammer_duration_s"]), direction_xyz=(1.0, 0.0, 0.0), t0_s=1e-3)
+    points = [MeasurementPoint("acc_press_0", y_drive, (1.0, 0.0, 0.0)),
+              MeasurementPoint("acc_press_1", y_transfer, (1.0, 0.0, 0.0))]
+
+    def build(excitation=None, sensors=points):
+        exc = Excitation(kind="hammer", roller="press", y_m=y_drive, t0_s=1e-3) if excitation else Excitation()
+        return build_colour_unit(unit_params.press, unit_params.anilox, u, rollers=("press",), contact=False,
+                                 excitation=exc, sensor_y_m=tuple(p.y_m for p in sensors), roller_kind="modal",
+                                 roller_options=FAST)
+
+    f = np.arange(60.0, 300.0, 0.05)
+    ham = simulate_hammer_test(build, hammer, points, end_time_s=0.8, freq_hz=f,
+                               settings=solver_settings(step_s=1e-4, newton_absolute_tolerance=1e-4))
+    assert max(ham.info["end_to_peak_ratio"]) < 1e-3
+    model = build()
+    lin = unit_linear(model)
+    roller = model.handles["rollers"]["press"]
+    b = roller.point_vector(model.mbs, y_drive, "x")
+    c = np.array([roller.point_vector(model.mbs, p.y_m, "x") for p in points])
+    ref = L.frf(lin, b, c, f, kind="accelerance")
+    for out in range(len(points)):
+        p_lin = L.frf_peaks(ref, n=3, output=out, min_rel_height=0.02)
+        p_ham = L.frf_peaks(ham, n=3, output=out, min_rel_height=0.02)
+        assert p_lin.freq_hz.size >= 2 and p_ham.freq_hz.size == p_lin.freq_hz.size, (p_lin, p_ham)
+        np.testing.assert_allclose(p_ham.freq_hz, p_lin.freq_hz, rtol=2e-3)  # step error (omega h)^2/12 ~ 3e-4
+        np.testing.assert_allclose(p_ham.magnitude, p_lin.magnitude, rtol=0.05)
+
+
 def test_roller_options_are_checked(unit_params):
     from flexmbs.app.colour_unit import unit_model
 
