@@ -196,6 +196,31 @@ def connector_stiffness(geometry: RollerGeometry, span: tuple[float, float], joi
 # ----------------------------------------------------------------------------
 
 
+def check_point_vector_request(mbs: Any, direction: str, name: str) -> int:
+    """Index of ``direction`` (x, y, z) for a point vector of roller ``name``; the system must be assembled."""
+    if direction not in _DIRECTIONS:
+        raise ModelError(f"direction '{direction}' is not allowed; allowed: x, y, z")
+    if not mbs.systemIsConsistent:
+        raise ModelError(f"{name}.point_vector: assemble the system first (mbs.Assemble())")
+    return _DIRECTIONS[direction]
+
+
+def rigid_point_jacobian(mbs: Any, node: int, r_body_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation matrix and (3, 6) Jacobian of the global point ``p0 + A(theta) r`` w.r.t. an Rxyz node's coordinates.
+
+    About the node's *initial* state (the state ``ComputeODE2Eigenvalues`` and
+    ``ComputeLinearizedSystem`` linearise at): ``dp = dp0 - skew(A r) G(theta) dtheta``.
+    """
+    import exudyn as exu
+    from exudyn.rigidBodyUtilities import RotXYZ2G, RotXYZ2RotationMatrix
+
+    q0 = np.asarray(mbs.GetNodeOutput(node, exu.OutputVariableType.Coordinates,
+                                      configuration=exu.ConfigurationType.Initial))
+    rot = np.asarray(RotXYZ2RotationMatrix(q0[3:6]))
+    g = np.asarray(RotXYZ2G(q0[3:6]))
+    return rot, np.hstack([np.eye(3), -_skew(rot @ np.asarray(r_body_m, dtype=float)) @ g])
+
+
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
@@ -341,23 +366,13 @@ class RollerChain:
         numpy.ndarray
             Shape ``(mbs.systemData.ODE2Size(),)``.
         """
-        import exudyn as exu
-        from exudyn.rigidBodyUtilities import RotXYZ2G, RotXYZ2RotationMatrix
-
-        if direction not in _DIRECTIONS:
-            raise ModelError(f"direction '{direction}' is not allowed; allowed: x, y, z")
-        if not mbs.systemIsConsistent:
-            raise ModelError(f"{self.name}.point_vector: assemble the system first (mbs.Assemble())")
+        d = check_point_vector_request(mbs, direction, self.name)
         i, local = self.local_position(y_m)
         node = self.nodes[i]
-        start = int(mbs.GetNodeODE2Index(node))
-        q0 = np.asarray(mbs.GetNodeOutput(node, exu.OutputVariableType.Coordinates,
-                                          configuration=exu.ConfigurationType.Initial))
-        rot = np.asarray(RotXYZ2RotationMatrix(q0[3:6]))
-        g = np.asarray(RotXYZ2G(q0[3:6]))
-        jac = np.hstack([np.eye(3), -_skew(rot @ np.asarray(local)) @ g])  # 3 x 6
+        _, jac = rigid_point_jacobian(mbs, node, np.asarray(local, dtype=float))
         out = np.zeros(int(mbs.systemData.ODE2Size()))
-        out[start:start + 6] = jac[_DIRECTIONS[direction]]
+        start = int(mbs.GetNodeODE2Index(node))
+        out[start:start + 6] = jac[d]
         return out
 
 

@@ -833,27 +833,20 @@ class RollerModal:
             Shape ``(mbs.systemData.ODE2Size(),)``.
         """
         import exudyn as exu
-        from exudyn.rigidBodyUtilities import RotXYZ2G, RotXYZ2RotationMatrix
 
-        if direction not in _DIRECTIONS:
-            raise ModelError(f"direction '{direction}' is not allowed; allowed: x, y, z")
-        if not mbs.systemIsConsistent:
-            raise ModelError(f"{self.name}.point_vector: assemble the system first (mbs.Assemble())")
+        from flexmbs.models.roller_chain import check_point_vector_request, rigid_point_jacobian
+
+        d = check_point_vector_request(mbs, direction, self.name)
         phi = self.modal_matrix_at(y_m)
         r0 = np.array([0.0, float(y_m) - float(self.origin_m[1]), 0.0])
-        init = exu.ConfigurationType.Initial
-        q_rigid = np.asarray(mbs.GetNodeOutput(self.rigid_node, exu.OutputVariableType.Coordinates, configuration=init))
-        q_modal = np.asarray(mbs.GetNodeOutput(self.modal_node, exu.OutputVariableType.Coordinates, configuration=init))
-        rot = np.asarray(RotXYZ2RotationMatrix(q_rigid[3:6]))
-        g = np.asarray(RotXYZ2G(q_rigid[3:6]))
-        r = r0 + phi @ q_modal
-        jac = np.hstack([np.eye(3), -_skew(rot @ r) @ g, rot @ phi])
+        q_modal = np.asarray(mbs.GetNodeOutput(self.modal_node, exu.OutputVariableType.Coordinates,
+                                               configuration=exu.ConfigurationType.Initial))
+        rot, jac_rigid = rigid_point_jacobian(mbs, self.rigid_node, r0 + phi @ q_modal)
         out = np.zeros(int(mbs.systemData.ODE2Size()))
         i_r = int(mbs.GetNodeODE2Index(self.rigid_node))
         i_m = int(mbs.GetNodeODE2Index(self.modal_node))
-        d = _DIRECTIONS[direction]
-        out[i_r:i_r + 6] = jac[d, :6]
-        out[i_m:i_m + phi.shape[1]] = jac[d, 6:]
+        out[i_r:i_r + 6] = jac_rigid[d]
+        out[i_m:i_m + phi.shape[1]] = (rot @ phi)[d]
         return out
 
 
