@@ -48,12 +48,20 @@ def unit_model(params: ColourUnitParams, configuration: str, roller: str = "pres
 
 
 def prepare(model: Model, coverage0: np.ndarray | None = None) -> None:
-    """Assemble, set the t = 0 coverage of the nip springs and solve the static preload."""
+    """Assemble, set the t = 0 coverage of the nip springs and solve the static preload.
+
+    With ``bearing_load_exponent > 0`` the bearings' radial and tilt stiffness follow
+    their static load (:func:`~flexmbs.models.bearings.solve_preload_with_bearing_law`;
+    ``model.info["bearing_preload"]`` holds the converged load ratios and stiffness scales).
+    """
     from flexmbs.models.contact import set_coverage
     from flexmbs.models.linearize import solve_static
 
     model.mbs.Assemble()
     springs = model.handles.get("nip_springs") or []
+    exponent = float(model.params["bearing_load_exponent"]) if "bearing_load_exponent" in model.params.keys() else 0.0
+    if exponent > 0.0 and springs and not model.handles.get("bearing_records"):
+        raise ModelError(f"bearing_load_exponent = {exponent:g} needs the bearings as connectors (formulation 'chain')")
     if springs:
         c0 = np.ones(len(springs)) if coverage0 is None else np.asarray(coverage0, dtype=float)
         setter = model.handles.get("set_coverage")  # the linearised unit's coverage channel
@@ -61,7 +69,13 @@ def prepare(model: Model, coverage0: np.ndarray | None = None) -> None:
             setter(c0)
         else:
             set_coverage(model.mbs, springs, c0)
-        solve_static(model)
+        if exponent > 0.0:
+            from flexmbs.models.bearings import solve_preload_with_bearing_law
+
+            model.info["bearing_preload"] = solve_preload_with_bearing_law(model, model.handles["bearing_records"],
+                                                                           exponent)
+        else:
+            solve_static(model)
 
 
 def unit_linear(model: Model, coverage0: np.ndarray | None = None) -> lin_.LinearSystem:

@@ -56,6 +56,8 @@ from flexmbs.models.base import ModelError
 
 __all__ = [
     "add_bearing",
+    "load_scaled_stiffness",
+    "solve_preload_with_bearing_law",
     "bearing_stiffness_matrices",
     "bearing_stiffness_under_load",
     "BEARING_LAWS",
@@ -264,3 +266,82 @@ def add_bearing(
         markerNumbers=[m_ground, m_roller], stiffness=k, damping=d,
         visualization=eii.VObjectConnectorRigidBodySpringDamper(show=show),
     )))
+
+
+GRAVITY_M_PER_S2 = 9.81
+"""Standard gravity: the bearings' reference radial load is the roller's weight share (z vertical)."""
+
+
+def load_scaled_stiffness(k6: np.ndarray, load_ratio: float, exponent: float) -> np.ndarray:
+    """A bearing's 6x6 stiffness at ``load_ratio = F / F_ref``: radial (x, z) and tilt terms times ``ratio**p``.
+
+    The weak axial and torsional restraints (indices 1 and 4) are not bearing
+    contact stiffness and keep their values.
+    """
+    k = np.array(k6, dtype=float, copy=True)
+    scale = float(load_ratio) ** float(exponent)
+    for i in (0, 2, 3, 5):
+        k[i, i] *= scale
+    return k
+
+
+def solve_preload_with_bearing_law(model: Any, records: list[dict[str, Any]], exponent: float,
+                                   settings: Any = None, max_iterations: int = 40,
+                                   tolerance: float = 1e-10) -> dict[str, Any]:
+    """Static preload with load-dependent bearings: a fixed point of load and stiffness.
+
+    Each bearing's radial load is ``F = sqrt(F_x^2 + (F_z + W)^2)``, with
+    ``F_x, F_z`` its static connector force (the nip preload; the model has no
+    gravity) and ``W`` the roller's weight share on it, which is the reference
+    load at which the given stiffness holds (the stiffness identified on the
+    installed roller without the nip). The radial and tilt stiffness become
+    ``k0 (F / W)^p`` (``p = exponent``: 1/3 for a ball bearing's point contact,
+    1/9 for a roller bearing's line contact, :data:`BEARING_LAWS`); the static
+    equilibrium is solved again until the load ratios change by less than
+    ``tolerance`` (relative).
+
+    Parameters
+    ----------
+    model
+        The assembled colour unit.
+    records
+        Per bearing ``{"object", "k6", "weight_n"}`` (``handles["bearing_records"]``).
+    exponent
+        ``p`` >= 0.
+
+    Returns
+    -------
+    dict
+        ``iterations``, ``load_ratio`` (per bearing), ``stiffness_scale`` (``ratio**p``),
+        ``radial_load_n``.
+    """
+    import exudyn as exu
+
+    from flexmbs.models.linearize import solve_static
+
+    if not (math.isfinite(exponent) and exponent >= 0.0):
+        raise ModelError(f"bearing_load_exponent = {exponent!r} must be a finite number >= 0")
+    mbs = model.mbs
+    ratio = np.ones(len(records))
+    q_start = np.asarray(mbs.systemData.GetODE2Coordinates(configuration=exu.ConfigurationType.Initial), dtype=float)
+    for it in range(1, max_iterations + 1):
+        for rec, r in zip(records, ratio):
+            mbs.SetObjectParameter(rec["object"], "stiffness", load_scaled_stiffness(rec["k6"], r, exponent).tolist())
+        mbs.systemData.SetODE2Coordinates(q_start, configuration=exu.ConfigurationType.Initial)
+        solve_static(model, settings)
+        loads = []
+        for rec in records:
+            f = np.asarray(mbs.GetObjectOutput(rec["object"], exu.OutputVariableType.ForceLocal), dtype=float)  # ground frame
+            loads.append(math.hypot(f[0], f[2] + rec["weight_n"]))
+        new = np.asarray(loads) / np.array([rec["weight_n"] for rec in records])
+        change = float(np.max(np.abs(new - ratio) / ratio)) if ratio.size else 0.0
+        ratio = new
+        if change < tolerance:
+            break
+    else:
+        raise ModelError(f"bearing load law: the preload did not converge in {max_iterations} iterations "
+                         f"(last relative change {change:.3g})")
+    for rec, r in zip(records, ratio):  # the stiffness at the converged load
+        mbs.SetObjectParameter(rec["object"], "stiffness", load_scaled_stiffness(rec["k6"], r, exponent).tolist())
+    return {"iterations": it, "load_ratio": ratio.tolist(), "stiffness_scale": (ratio ** exponent).tolist(),
+            "radial_load_n": (ratio * np.array([rec["weight_n"] for rec in records])).tolist()}

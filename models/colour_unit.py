@@ -191,10 +191,18 @@ def build_colour_unit(
                                      origin_m=origin_of[r], name=r)
 
     bearings: list[int] = []
+    bearing_records: list[dict[str, Any]] = []
     if installed:
+        from flexmbs.models.bearings import GRAVITY_M_PER_S2, bearing_stiffness_matrices
+
         factor = float(unit["bearing_stiffening_factor"])
         for r, chain in chains.items():
             for y in chain.bearing_y_m:
+                k6, _ = bearing_stiffness_matrices(
+                    float(unit[f"{r}_bearing_stiffness_x_n_per_m"]), float(unit[f"{r}_bearing_stiffness_z_n_per_m"]),
+                    float(unit[f"{r}_bearing_tilt_stiffness_n_m_per_rad"]), 0.0, 0.0, 0.0, stiffening_factor=factor)
+                bearing_records.append({"roller": r, "y_m": float(y), "k6": k6,
+                                        "weight_n": float(chain.mass_kg) * GRAVITY_M_PER_S2 / len(chain.bearing_y_m)})
                 bearings.append(add_bearing(
                     mbs, chain, y,
                     stiffness_x_n_per_m=float(unit[f"{r}_bearing_stiffness_x_n_per_m"]),
@@ -205,8 +213,10 @@ def build_colour_unit(
                     tilt_damping_n_m_s_per_rad=float(unit[f"{r}_bearing_tilt_damping_n_m_s_per_rad"]),
                     stiffening_factor=factor,
                 ))
+                bearing_records[-1]["object"] = bearings[-1]
 
-    handles: dict[str, Any] = {"rollers": chains, "bearings": bearings, "ground": ground,
+    handles: dict[str, Any] = {"rollers": chains, "bearings": bearings, "bearing_records": bearing_records,
+                               "bearing_load_exponent": float(unit["bearing_load_exponent"]), "ground": ground,
                                "contact_radius_press_m": r_p, "radius_anilox_m": r_a, "x_anilox_m": x_anilox}
     sensors: dict[str, int] = {}
     keep_alive: list[Any] = []

@@ -55,6 +55,8 @@ class ColourUnitStudy:
             ReportItem("table", "Combinations with a coupled mode at 138 Hz (+- 2 %)", "explains_138hz.csv"),
             ReportItem("figure", "Drive-point accelerance of the press cylinder: the two hypotheses", "frf_hypotheses.png"),
             ReportItem("table", "Coupled modes vs infeed (linear contact law, linear bearings)", "infeed_check.csv"),
+            ReportItem("table", "Bearings stiffened by their static load (Hertz law k ~ F^p) vs infeed and contact "
+                       "stiffness", "bearing_load_law.csv", str(self.summary.get("bearing_load_law", {}).get("text", ""))),
             ReportItem("text", "What a measurement would have to show", text=str(self.summary.get("verdict", ""))),
         ]
         return [i for i in items if not i.path or (self.out_dir / i.path).exists()]
@@ -189,6 +191,46 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
     spread = max(abs(r["in_phase_hz"] - infeed_rows[1]["in_phase_hz"]) / infeed_rows[1]["in_phase_hz"] for r in infeed_rows)
     summary["infeed_check"] = {"rows": infeed_rows, "max_relative_change": spread}
 
+    # Is the seed's +50 % bearing stiffening under the nip preload physical? Bearings whose stiffness follows
+    # their static radial load (k = k0 (F/W)^p, W the roller's weight share; models/bearings.py).
+    from flexmbs.app.colour_unit import prepare, unit_model
+
+    law_rows = []
+    for a1 in (float(p.unit["nip_a1_n_per_m2"]), 4.0e7):
+        for infeed in (50e-6, 100e-6, 200e-6):
+            for law, exponent in (("constant", 0.0), ("roller (1/9)", 1.0 / 9.0), ("ball (1/3)", 1.0 / 3.0)):
+                say(f"bearing load law {law}: a1 {a1:g}, infeed {infeed * 1e6:g} um")
+                q = ColourUnitParams(p.press, p.anilox, p.unit.with_values(
+                    source="study: bearing load law", nip_a1_n_per_m2=a1, nip_infeed_m=infeed,
+                    bearing_load_exponent=exponent))
+                model = unit_model(q, "contact", n_segments=n_segments)
+                prepare(model)
+                pre = model.info.get("bearing_preload")
+                recs = model.handles["bearing_records"]
+                press_scale = (max(s_ for s_, r in zip(pre["stiffness_scale"], recs) if r["roller"] == "press")
+                               if pre else 1.0)
+                c = _coupled(q, n_segments)
+                law_rows.append({"a1_n_per_m2": a1, "infeed_um": infeed * 1e6, "bearing_law": law, "exponent": exponent,
+                                 "press_bearing_stiffness_scale": press_scale,
+                                 "press_bearing_load_over_weight": (max(x for x, r in zip(pre["load_ratio"], recs)
+                                                                        if r["roller"] == "press") if pre else None),
+                                 "in_phase_hz": c["in_phase_hz"], "anti_phase_hz": c["anti_phase_hz"]})
+    atomic_write_text(out / "bearing_load_law.csv", _csv(law_rows))
+    default_ball = next(r for r in law_rows if r["bearing_law"].startswith("ball") and r["infeed_um"] == 50.0
+                        and r["a1_n_per_m2"] == float(p.unit["nip_a1_n_per_m2"]))
+    stiff_ball = [r for r in law_rows if r["bearing_law"].startswith("ball") and r["a1_n_per_m2"] == 4.0e7]
+    reach = [r for r in stiff_ball if r["press_bearing_stiffness_scale"] >= 1.5]
+    law_text = (
+        f"At the seed's 50 um infeed and a1 = {default_ball['a1_n_per_m2']:g} N/m^2, ball bearings whose stiffness "
+        f"follows their load stiffen by {100 * (default_ball['press_bearing_stiffness_scale'] - 1):.1f} % "
+        f"(press; its radial load is {default_ball['press_bearing_load_over_weight']:.3f}x its weight share); roller bearings "
+        "less. The seed's +50 % needs the radial load at 3.4x the weight share (ball law) or about 38x (roller law): "
+        + (f"with a1 = 4e7 N/m^2 it is reached only at {reach[0]['infeed_um']:g} um infeed "
+           f"({reach[0]['press_bearing_stiffness_scale']:.2f}x, in-phase mode {reach[0]['in_phase_hz']:.1f} Hz)."
+           if reach else "not reached with a1 <= 4e7 N/m^2 and infeed <= 200 um.")
+        + " A load-stiffened bearing makes the coupled modes rise with the infeed, which is the test that decides.")
+    summary["bearing_load_law"] = {"rows": law_rows, "text": law_text}
+
     needs_stiffening = not any(e["bearing_stiffening"] == 1.0 for e in explains)
     summary["press_drive_point_dominant_peak"] = dominant
     fr_note = ""
@@ -210,7 +252,7 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
           "coupled peak: A puts the anti-phase mode far above, B puts the in-phase mode between 103 and 133 Hz; "
           f"(3) the dependence on infeed: with a linear contact law and linear bearings the coupled modes do not "
           f"move with the overlap (computed: {100 * spread:.3f} % from 25 to 100 um), while preload-stiffened bearings (A) "
-          f"rise with it."
+          f"rise with it. " + law_text
     )
     summary["verdict"] = verdict
     summary["needs_bearing_stiffening"] = needs_stiffening

@@ -42,3 +42,23 @@ def test_linear_coupled_modes_do_not_move_with_infeed(quick):
     _, res = quick
     assert res.summary["infeed_check"]["max_relative_change"] < 1e-4
     assert "measurement would have to show" in res.summary["verdict"]
+
+
+def test_load_stiffened_bearings_rise_with_infeed_and_only_a_stiff_deep_nip_reaches_50_percent(quick):
+    out, res = quick
+    assert (out / "bearing_load_law.csv").exists()
+    rows = res.summary["bearing_load_law"]["rows"]
+    for law in ("constant", "roller (1/9)", "ball (1/3)"):
+        for a1 in {r["a1_n_per_m2"] for r in rows}:
+            f = [r["in_phase_hz"] for r in sorted((r for r in rows if r["bearing_law"] == law and r["a1_n_per_m2"] == a1),
+                                                  key=lambda r: r["infeed_um"])]
+            if law == "constant":
+                assert max(f) - min(f) < 1e-6 * f[0]
+            else:
+                assert all(b > a for a, b in zip(f, f[1:])), (law, a1, f)
+    at_seed = [r for r in rows if r["infeed_um"] == 50.0 and r["exponent"] > 0]
+    assert max(r["press_bearing_stiffness_scale"] for r in at_seed) < 1.2  # far from the seed's 1.5 at 50 um
+    # the ball law's scale is the load ratio to the power 1/3
+    for r in rows:
+        if r["bearing_law"].startswith("ball"):
+            assert r["press_bearing_stiffness_scale"] == pytest.approx(r["press_bearing_load_over_weight"] ** (1 / 3))
