@@ -20,10 +20,12 @@ finished generation and gives the same result as an uninterrupted one. Then
 Nelder-Mead (scipy, bounded) from the best individual.
 
 Steps (:data:`STEPS`, seed 000's procedure): ``free`` (free-free press roller:
-chain damping beta and Young's modulus as the chain's stiffness scaling; the
-inertia of the outer (journal) bodies is *not* fitted: the model takes every
-body's mass and inertia exactly from the roller geometry and exposes no inertia
-parameter, so the seed's ~15 % inertia correction has no counterpart here),
+chain damping beta and Young's modulus as the chain's stiffness scaling; every
+body's mass and inertia come exactly from the roller geometry; the optional step
+``free_inertia`` also fits ``outer_body_inertia_scale``, the seed's ~15 %
+correction of the outer bodies' rotary inertia: +15 % moves the free-free modes
+by only 0.44 % / 0.11 % (E moves both alike), yet on same-family data with 2 %
+noise it comes back within 1 %),
 ``installed`` / ``installed_z`` (press bearing stiffness and damping in x / in
 z, each from its own drive point), ``contact`` (contact stiffness a1 and the
 bearing stiffening factor; at one preload a1 is the *tangent* stiffness and
@@ -140,6 +142,12 @@ STEPS: dict[str, StepSpec] = {
         FitParameter("press.chain_damping_beta_s", 1.0e-6, 1.0e-4),
         FitParameter("press.youngs_modulus_pa", 1.5e11, 2.7e11, log=False),
     ), "free-free press cylinder: chain damping (beta) and bending stiffness scaling (E)"),
+    "free_inertia": StepSpec("free", "x", (100.0, 500.0), (
+        FitParameter("press.chain_damping_beta_s", 1.0e-6, 1.0e-4),
+        FitParameter("press.youngs_modulus_pa", 1.5e11, 2.7e11, log=False),
+        FitParameter("press.outer_body_inertia_scale", 0.6, 1.6, log=False),
+    ), "free-free press cylinder: beta, E and the outer body segments' rotary inertia (seed 000 moved it by "
+       "about 15 %); optional, not in the default procedure"),
     "installed": StepSpec("installed", "x", (40.0, 300.0), (
         FitParameter("press_bearing_stiffness_x_n_per_m", 5.0e6, 2.0e8),
         FitParameter("press_bearing_damping_x_n_s_per_m", 2.0e2, 3.0e4),

@@ -470,6 +470,13 @@ def add_roller_chain(
         joint_y.append(y_c)
     damping = _damping_matrices(params, stiffness, damping_beta_s, connector_damping, name)
 
+    # The outer body segments (next to the journals) may carry a scaled transverse inertia
+    # (outer_body_inertia_scale; seed 000 identified it).
+    scale = float(params["outer_body_inertia_scale"]) if "outer_body_inertia_scale" in params.keys() else 1.0
+    if not (math.isfinite(scale) and scale > 0.0):
+        raise ModelError(f"{name}: outer_body_inertia_scale = {scale!r} must be > 0")
+    outer = {nj, nj + int(n_segments) - 1}
+    transverse = [sm.inertia_transverse_kg_m2 * (scale if i in outer else 1.0) for i, sm in enumerate(masses)]
     nodes, bodies = [], []
     for i, (sm, (y0, y1)) in enumerate(zip(masses, bounds)):
         com = origin + np.array([0.0, sm.com_y_m, 0.0])
@@ -484,7 +491,7 @@ def add_roller_chain(
                                              color=graphics.color.grey if sec.name == "tube" else graphics.color.lightgrey))
         body = mbs.AddObject(eii.ObjectRigidBody(
             nodeNumber=node, mass=sm.mass_kg,
-            inertia=[sm.inertia_transverse_kg_m2, sm.inertia_axial_kg_m2, sm.inertia_transverse_kg_m2, 0.0, 0.0, 0.0],
+            inertia=[transverse[i], sm.inertia_axial_kg_m2, transverse[i], 0.0, 0.0, 0.0],
             name=f"{name}_body{i}", visualization=eii.VObjectRigidBody(graphicsData=gfx)))
         nodes.append(int(node))
         bodies.append(int(body))

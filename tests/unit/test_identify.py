@@ -124,3 +124,25 @@ def test_timoshenko_frf_peak_matches_its_modes(params):
     f = np.linspace(0.98 * f1, 1.02 * f1, 161)
     h = roller_beam_frf(geo, f, 0.0, [0.0], bearing_springs=springs, bearing_damping=(50.0, 0.0), kind="receptance")[0]
     assert f[np.argmax(np.abs(h))] == pytest.approx(f1, rel=1e-3)
+
+
+def test_outer_body_inertia_is_recovered_by_the_optional_free_inertia_step(params, tmp_path):
+    """Seed 000 changed the outer bodies' inertia by about 15 % in its free-free step: a truth with +15 %
+    (same model family, 2 % noise) is recovered with beta and E by the ``free_inertia`` step.
+    Measured over noise seeds 0, 1, 2: inertia +1.0 / -0.4 / +0.5 %, beta within 0.7 %, E within 0.05 %."""
+    truth = {**DEFAULT_TRUTH["free"], "press.outer_body_inertia_scale": 1.15}
+    ms = synthesize(params, "free", truth=truth, n_segments=4, freq_hz=FREQ["free"], noise=NoiseModel(0.02, 0.005, seed=1))
+    res = identify_step(ms, "free_inertia", params, tmp_path / "run", seed=2, population=24, generations=12)
+    rows = {r["parameter"]: r for r in res.recovered_vs_true()}
+    assert rows["press.outer_body_inertia_scale"]["true"] == 1.15
+    for row in rows.values():
+        assert abs(row["error_pct"]) < 3.0, row
+    # A weak parameter: +15 % on the outer bodies' rotary inertia lowers the free-free modes by only 0.44 % (1st)
+    # and 0.11 % (2nd), and E moves both alike, so only their difference tells the two apart.
+    from flexmbs.app.colour_unit import unit_modes
+    from flexmbs.app.identify import with_values
+
+    f = [unit_modes(with_values(params, {"press.outer_body_inertia_scale": s}, "test"), "free", n_modes=4).bending("x")[:2]
+         for s in (1.0, 1.15)]
+    shift = [1.0 - f[1][i] / f[0][i] for i in range(2)]
+    assert 0.0 < shift[1] < shift[0] < 0.01, shift
