@@ -115,6 +115,7 @@ __all__ = [
     "build_roller_modes",
     "add_roller_modal",
     "stiffness_proportional_damping",
+    "ffrf_interface",
     "fe_reference_modes",
     "fe_reference_unit_modes",
     "FEUnitModes",
@@ -850,6 +851,52 @@ class RollerModal:
         return out
 
 
+_FFRF_FIELDS = ("massMatrixReduced", "stiffnessMatrixReduced", "infoList", "xRef", "inertiaLocal", "Mtt", "totalMass",
+                "chiU", "chiUtilde", "mPsiTildePsi", "mPsiTildePsiTilde", "mPhitTPsi", "mPhitTPsiTilde",
+                "mXRefTildePsi", "mXRefTildePsiTilde")
+
+
+def ffrf_interface(mesh: RollerMesh, modes: RollerModes, fem: Any, use_cache: bool = True) -> tuple[Any, dict[str, Any]]:
+    """Exudyn's ``ObjectFFRFreducedOrderInterface`` of a mode basis (Rxyz reference node), cached.
+
+    Its constructor projects the FE mass matrix on the skew matrices of every
+    node and mode column in Python (about 0.9 s per roller on the default
+    mesh); the resulting invariants (``GetDictionary``, without the mode basis,
+    which the mode cache holds) are stored with the mode basis' key and
+    restored with ``SetWithDictionary``.
+
+    Returns
+    -------
+    (interface, cache_info)
+    """
+    import exudyn as exu
+    from exudyn.FEM import ObjectFFRFreducedOrderInterface
+
+    key = _sha({"modes": modes.cache_info.get("key"), "n_columns": modes.n_columns, "node": "RotationRxyz",
+                "versions": _versions()})
+    path = cache_dir() / "roller_ffrf" / f"{key}.npz"
+    arrays, reason = read_npz_cache(path, key, _FFRF_FIELDS) if use_cache and modes.cache_info.get("key") else (
+        None, "cache disabled")
+    if arrays is not None and (arrays["massMatrixReduced"].shape != (modes.n_columns, modes.n_columns)
+                               or arrays["xRef"].size != 3 * mesh.n_nodes):
+        arrays, reason = None, "inconsistent shapes"
+    if arrays is not None:
+        cms = ObjectFFRFreducedOrderInterface()
+        data = {k: arrays[k] for k in _FFRF_FIELDS}
+        data["infoList"] = [int(v) for v in arrays["infoList"]]
+        data.update({"modeBasis": modes.basis, "trigList": fem.GetSurfaceTriangles6() or fem.GetSurfaceTriangles(),
+                     "postProcessingModes": fem.postProcessingModes,
+                     "rigidBodyNodeType": str(exu.NodeType.RotationRxyz), "totalMass": float(arrays["totalMass"])})
+        cms.SetWithDictionary(data)
+        return cms, {"hit": True, "path": str(path), "key": key, "rebuilt_reason": None}
+    cms = ObjectFFRFreducedOrderInterface(fem, rigidBodyNodeType=exu.NodeType.RotationRxyz)
+    if use_cache and modes.cache_info.get("key"):
+        d = cms.GetDictionary()
+        write_npz_cache(path, key, {k: np.asarray(d[k], dtype=np.int64 if k == "infoList" else float)
+                                    for k in _FFRF_FIELDS}, _FFRF_FIELDS)
+    return cms, {"hit": False, "path": str(path), "key": key, "rebuilt_reason": reason}
+
+
 def stiffness_proportional_damping(mass: np.ndarray, stiffness: np.ndarray, beta_s: float
                                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``D = beta K`` of a reduced body (the chain's damping law), with its modal frequencies and ratios.
@@ -926,7 +973,6 @@ def add_roller_modal(
     RollerModal
     """
     import exudyn as exu
-    from exudyn.FEM import ObjectFFRFreducedOrderInterface
 
     from flexmbs.models.arm_flexible import modal_damping_matrix
 
@@ -945,7 +991,7 @@ def add_roller_modal(
     fem = mesh.fem(modes.basis)
     if not show_graphics:
         fem.surface = [{"Name": "meshSurface", "Trigs": np.zeros((0, 3), dtype=np.int64)}]
-    cms = ObjectFFRFreducedOrderInterface(fem, rigidBodyNodeType=exu.NodeType.RotationRxyz)
+    cms, ffrf_cache = ffrf_interface(mesh, modes, fem, use_cache)
     item = cms.AddObjectFFRFreducedOrder(mbs, positionRef=[float(v) for v in origin], name=name,
                                          color=[0.6, 0.6, 0.65, 1.0])
     geometry = mesh.geometry
@@ -971,6 +1017,7 @@ def add_roller_modal(
         "column_frequencies_hz": [None if not np.isfinite(f) else float(f) for f in modes.column_frequencies_hz],
         "mesh_cache": dict(mesh.cache_info),
         "modes_cache": dict(modes.cache_info),
+        "ffrf_cache": ffrf_cache,
         "mesh_time_s": mesh.build_time_s,
         "modes_time_s": modes.build_time_s,
         "ffrf_time_s": time.perf_counter() - t_fe,

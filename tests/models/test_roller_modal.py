@@ -142,6 +142,26 @@ def test_cache_is_hit_and_rebuilt_when_an_input_changes_or_the_file_is_corrupt(p
     assert rm.build_roller_modes(rebuilt, "free", 4).cache_info["hit"]
 
 
+def test_ffrf_invariants_are_cached_and_restore_the_same_interface(mesh):
+    """Exudyn's FFRF interface (mass invariants of the mode basis) is cached with the modes and restored exactly."""
+    modes = rm.build_roller_modes(mesh, "craig_bampton", 3)
+    fem = mesh.fem(modes.basis)
+    fresh, info_fresh = rm.ffrf_interface(mesh, modes, fem, use_cache=False)
+    rm.ffrf_interface(mesh, modes, fem)  # written (or already there)
+    cached, info = rm.ffrf_interface(mesh, modes, fem)
+    assert not info_fresh["hit"] and info["hit"]
+    a, b = fresh.GetDictionary(), cached.GetDictionary()
+    for k in a:
+        if k in ("trigList", "postProcessingModes", "rigidBodyNodeType"):
+            continue
+        np.testing.assert_array_equal(np.asarray(b[k]), np.asarray(a[k]), err_msg=k)
+    assert str(b["rigidBodyNodeType"]) == str(a["rigidBodyNodeType"])
+    with open(info["path"], "wb") as f:  # corrupt: rebuilt, never trusted
+        f.write(b"garbage")
+    _, again = rm.ffrf_interface(mesh, modes, fem)
+    assert not again["hit"] and again["rebuilt_reason"].startswith("unreadable")
+
+
 def test_bad_input_fails_in_one_line(press, mesh):
     with pytest.raises(ModelError, match="too large"):
         rm.build_roller_modes(mesh, "free", 10**6)
