@@ -206,7 +206,17 @@ def _verdict(rows: list[dict[str, Any]], end_time_s: float) -> dict[str, Any]:
         f"contact lost {100 * d['contact_loss_share']:.2f} % vs {100 * c['contact_loss_share']:.2f} % of the time, "
         f"minimum force margin {d['margin_min']:.3f} vs {c['margin_min']:.3f}. "
         + (f"Free-free, the chain stays up to {max(free):.1f} % off the 3D solid at {d['variant']} (beam model-form "
-           "error, module docstring)." if free else ""))
+           "error, module docstring). " if free else ""))
+    floor = min((r["max_err_operating_pct"] for r in rows if r["kind"] == "dmbs" and r["max_err_operating_pct"] is not None),
+                default=None)
+    better = [r for r in rows if r["kind"] == "cms" and r["max_err_operating_pct"] is not None and floor is not None
+              and r["max_err_operating_pct"] < floor]
+    out["dmbs_error_floor_pct"] = floor
+    if better:
+        b = min(better, key=lambda r: r["transient_total_s"])
+        out["text"] += (f"Below {floor:.2f} %, the best any chain reaches on the operating modes (the beam's model-form "
+                        f"error against the 3D solid), only CMS gets there: {b['variant']} with "
+                        f"{b['max_err_operating_pct']:.2f} % in {b['transient_total_s']:.2f} s.")
     return out
 
 
