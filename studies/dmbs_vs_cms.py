@@ -68,6 +68,8 @@ CMS_MODES = (6, 8, 16)
 QUICK_CHAIN_N = (2, 4, 8, 16)
 QUICK_CMS_MODES = (6, 8)
 SPEED_M_PER_MIN = 700.0
+BOUNCE_A1_N_PER_M2 = 4.0e7
+"""A stiff contact with which the unit bounces at 700 m/min (colour-unit study): the prints compared again."""
 STEP_S = 1.0e-4
 ROLLERS = ("press", "anilox")
 
@@ -119,7 +121,8 @@ def _transient(p: ColourUnitParams, kind: str, size: int, end_time_s: float) -> 
     f = run_.result.signals["nip_force_n"]
     return {"run": run_, "total_s": total, "integration_s": integration, "setup_s": total - integration,
             "loss_share": float(run_.loss.loss_share_any), "margin_min": float(run_.loss.margin_min),
-            "stripes": int(run_.stripes.stripe_count), "centre_force_n": f[:, f.shape[1] // 2]}
+            "stripes": int(run_.stripes.stripe_count), "widest_stripe_m": float(run_.stripes.widest_stripe_m),
+            "image_area_lost_share": float(run_.stripes.image_area_lost_share), "centre_force_n": f[:, f.shape[1] // 2]}
 
 
 @dataclass
@@ -142,6 +145,8 @@ class DmbsVsCmsStudy:
                        f"and anti-phase) against the transient's total wall time. Dotted: {ACCURACY_PCT:g} %."),
             ReportItem("figure", "The compared variants side by side: centre nip force and predicted print",
                        "prints_side_by_side.png"),
+            ReportItem("figure", f"The same with a stiff contact (a1 = {BOUNCE_A1_N_PER_M2:g} N/m^2): the unit bounces",
+                       "prints_bouncing.png"),
         ]
         return [i for i in items if not i.path or (self.out_dir / i.path).exists()]
 
@@ -247,7 +252,7 @@ def _plot_pareto(rows: list[dict[str, Any]], out: Path) -> None:
     plots.save_figure(fig, out, "error_vs_cost")
 
 
-def _plot_prints(runs: dict[str, dict[str, Any]], out: Path) -> None:
+def _plot_prints(runs: dict[str, dict[str, Any]], out: Path, name: str = "prints_side_by_side") -> None:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(10.0, 6.4), layout="constrained")
@@ -269,7 +274,7 @@ def _plot_prints(runs: dict[str, dict[str, Any]], out: Path) -> None:
         ax.set_title(f"predicted print, {label}: {tr['stripes']} stripes", fontsize=9)
         ax.set_xlabel("web s [m]")
         ax.set_ylabel("y [m]")
-    plots.save_figure(fig, out, "prints_side_by_side")
+    plots.save_figure(fig, out, name)
 
 
 def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None] | None = None,
@@ -335,12 +340,33 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
     atomic_write_text(out / "reference.csv", csv_text(ref_rows, digits=6))
     _plot_pareto(rows, out)
     _plot_prints(compared, out)
+    # A bouncing case (stiff contact): do the two kinds predict the same stripes?
+    bouncing = ColourUnitParams(p.press, p.anilox, p.unit.with_values(source="study: bouncing case",
+                                                                       nip_a1_n_per_m2=BOUNCE_A1_N_PER_M2))
+    bounce: dict[str, dict[str, Any]] = {}
+    with quiet:
+        for variant in compared:
+            row = next(r for r in rows if r["variant"] == variant)
+            say(f"{variant}: bouncing case a1 = {BOUNCE_A1_N_PER_M2:g} N/m^2")
+            bounce[variant] = _transient(bouncing, row["kind"], row["size"], end_time_s)
+    _plot_prints(bounce, out, "prints_bouncing")
+    verdict["bouncing"] = {v: {k: t[k] for k in ("loss_share", "margin_min", "stripes", "widest_stripe_m",
+                                                 "image_area_lost_share", "total_s")} for v, t in bounce.items()}
+    if len(bounce) == 2:
+        (va, ta), (vb, tb) = bounce.items()
+        verdict["text"] += (
+            f" With a stiff contact (a1 = {BOUNCE_A1_N_PER_M2:g} N/m^2) the unit bounces: {va} loses contact "
+            f"{100 * ta['loss_share']:.2f} % of the time ({ta['stripes']} stripes, widest {1e3 * ta['widest_stripe_m']:.1f} mm, "
+            f"{100 * ta['image_area_lost_share']:.2f} % of the image area), {vb} {100 * tb['loss_share']:.2f} % "
+            f"({tb['stripes']} stripes, widest {1e3 * tb['widest_stripe_m']:.1f} mm, "
+            f"{100 * tb['image_area_lost_share']:.2f} %).")
     atomic_write_text(out / "dmbs_vs_cms.json", json.dumps(
         {"quick": quick, "step_s": STEP_S, "speed_m_per_min": SPEED_M_PER_MIN, "accuracy_pct": ACCURACY_PCT,
          "target_ratio": TARGET_RATIO, "reference": reference, "rows": rows, "verdict": verdict}, indent=2, default=float))
     return DmbsVsCmsStudy(out, rows, reference, verdict,
                           {"table": "dmbs_vs_cms.csv", "reference": "reference.csv", "figure": "error_vs_cost.png",
-                           "prints": "prints_side_by_side.png", "json": "dmbs_vs_cms.json"})
+                           "prints": "prints_side_by_side.png", "prints_bouncing": "prints_bouncing.png",
+                           "json": "dmbs_vs_cms.json"})
 
 
 if __name__ == "__main__":

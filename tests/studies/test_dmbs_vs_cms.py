@@ -31,7 +31,7 @@ def quick(tmp_path_factory):
 def test_files_rows_and_verdict(quick):
     """About 70 s: 3D FE references of the default meshes, 6 variants, 0.1 s transients."""
     out, res = quick
-    for name in ("dmbs_vs_cms.csv", "reference.csv", "error_vs_cost.png", "prints_side_by_side.png"):
+    for name in ("dmbs_vs_cms.csv", "reference.csv", "error_vs_cost.png", "prints_side_by_side.png", "prints_bouncing.png"):
         assert (out / name).exists(), name
     s = json.loads((out / "dmbs_vs_cms.json").read_text())
     kinds = {(r["kind"], r["size"]) for r in s["rows"]}
@@ -44,7 +44,7 @@ def test_files_rows_and_verdict(quick):
     assert v["claim_holds"] == (v["ratio_total"] >= study.TARGET_RATIO)
     assert ("does NOT hold" in v["text"]) != v["claim_holds"]
     assert [i.path for i in res.report_items() if i.path] == ["dmbs_vs_cms.csv", "reference.csv", "error_vs_cost.png",
-                                                             "prints_side_by_side.png"]
+                                                             "prints_side_by_side.png", "prints_bouncing.png"]
 
 
 @pytest.mark.slow
@@ -59,3 +59,6 @@ def test_both_kinds_converge_to_the_3d_fe_installed_and_in_contact(quick):
         assert abs(rows[("cms", 8)][key]) < 0.5, key
     # Same print at the operating point: both kinds agree on whether contact is lost.
     assert {r["contact_loss_share"] > 0 for r in res.rows if r["size"] >= 8 or r["kind"] == "cms"} in ({True}, {False})
+    # The stiff contact bounces with both compared variants (the colour-unit study's bouncing case).
+    bounce = res.verdict["bouncing"]
+    assert len(bounce) == 2 and all(b["loss_share"] > 0 and b["stripes"] >= 1 for b in bounce.values())
