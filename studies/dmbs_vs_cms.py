@@ -258,10 +258,15 @@ def _plot_prints(runs: dict[str, dict[str, Any]], out: Path, name: str = "prints
     fig = Figure(figsize=(10.0, 6.4), layout="constrained")
     axes = fig.subplots(1 + len(runs), 1)
     ax = axes[0]
+    first = next(iter(runs.values()))["run"]
+    window_s = 2.0 * float(first.predicted.repeat_m) / float(first.speed_m_per_s)  # the last two plate repeats
     for label, tr in runs.items():
         t = tr["run"].result.signals["time_s"]
         ax.plot(t, tr["centre_force_n"], lw=0.8, label=f"{label}: loss {100 * tr['loss_share']:.2f} %, "
-                f"margin {tr['margin_min']:.3f}")
+                f"margin {tr['margin_min']:.3f} (whole run)")
+    t_end = float(first.result.signals["time_s"][-1])
+    ax.set_xlim(max(0.0, t_end - window_s), t_end)
+    ax.set_title("last two plate repeats", fontsize=9)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("centre nip spring force [N]")
     ax.legend(fontsize=7)
@@ -271,7 +276,10 @@ def _plot_prints(runs: dict[str, dict[str, Any]], out: Path, name: str = "prints
         pc = np.asarray(pred.print_coverage, dtype=float)
         ax.imshow(1.0 - pc.T, cmap="gray", vmin=0.0, vmax=1.0, aspect="auto", origin="lower",
                   extent=(pred.s_start_m, pred.s_start_m + pc.shape[0] * pred.ds_m, 0.0, pred.width_m))
-        ax.set_title(f"predicted print, {label}: {tr['stripes']} stripes", fontsize=9)
+        s_end = pred.s_start_m + pc.shape[0] * pred.ds_m
+        ax.set_xlim(max(pred.s_start_m, s_end - 2.0 * pred.repeat_m), s_end)
+        ax.set_title(f"predicted print, {label}: {tr['stripes']} stripes in the whole run (last two repeats shown)",
+                     fontsize=9)
         ax.set_xlabel("web s [m]")
         ax.set_ylabel("y [m]")
     plots.save_figure(fig, out, name)
