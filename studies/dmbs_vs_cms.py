@@ -27,7 +27,8 @@ journal/plug/tube transitions that the 3D mesh has (the chain converges to the
 Timoshenko beam, which is 2.4-2.9 % stiffer than the 3D solid in the second
 free-free mode), an error no N removes.
 
-Quick mode: N = 2, 4, 8, 16; 6 and 8 modes; 0.1 s transient.
+Quick mode: N = 2, 4, 8, 16; 6 and 8 modes; 0.1 s transient; the coarse :data:`QUICK_MESH` for the CMS
+rollers and their 3D FE reference.
 
 Run ``python studies/dmbs_vs_cms.py --out DIR [--quick]`` or
 ``flexmbs study dmbs_vs_cms --out DIR``.
@@ -67,6 +68,9 @@ CHAIN_N = (2, 4, 8, 16, 32)
 CMS_MODES = (6, 8, 16)
 QUICK_CHAIN_N = (2, 4, 8, 16)
 QUICK_CMS_MODES = (6, 8)
+QUICK_MESH = {"mesh_size_m": 0.1, "mesh_preset": "very_coarse"}
+"""Quick mode's mesh (about 5 700 nodes instead of 14 000): the CMS rollers and their 3D FE reference alike,
+so the comparison stays like for like; the figures of record come from the default mesh."""
 SPEED_M_PER_MIN = 700.0
 BOUNCE_A1_N_PER_M2 = 4.0e7
 """A stiff contact with which the unit bounces at 700 m/min (colour-unit study): the prints compared again."""
@@ -99,21 +103,22 @@ def _pct(a: float | None, b: float | None) -> float | None:
     return None if a is None or b is None else 100.0 * (a - b) / b
 
 
-def _tables(p: ColourUnitParams, kind: str, size: int) -> tuple[dict[str, ModeTable], float]:
+def _tables(p: ColourUnitParams, kind: str, size: int, mesh: dict[str, Any]) -> tuple[dict[str, ModeTable], float]:
     """Free, installed (each roller) and contact mode tables of one variant, and their wall time."""
     kw: dict[str, Any] = ({"n_segments": size} if kind == "dmbs"
-                          else {"roller_kind": "modal", "roller_options": {"n_modes": size}})
+                          else {"roller_kind": "modal", "roller_options": {"n_modes": size, **(mesh or {})}})
     t0 = time.perf_counter()
     tabs = {f"{r}_{c}": unit_modes(p, c, r, n_modes=8, **kw) for r in ROLLERS for c in ("free", "installed")}
     tabs["contact"] = unit_modes(p, "contact", "press", n_modes=16, **kw)
     return tabs, time.perf_counter() - t0
 
 
-def _transient(p: ColourUnitParams, kind: str, size: int, end_time_s: float) -> dict[str, Any]:
+def _transient(p: ColourUnitParams, kind: str, size: int, end_time_s: float,
+               mesh: dict[str, Any] | None = None) -> dict[str, Any]:
     """The colour-unit print transient at :data:`SPEED_M_PER_MIN` (default image): timings and print facts."""
     image = default_plate_image(float(p.unit["plate_repeat_m"]), float(p.unit["print_width_m"]))
     kw: dict[str, Any] = ({"n_segments": size} if kind == "dmbs"
-                          else {"roller_kind": "modal", "roller_options": {"n_modes": size}})
+                          else {"roller_kind": "modal", "roller_options": {"n_modes": size, **(mesh or {})}})
     t0 = time.perf_counter()
     run_ = print_run(p, image, SPEED_M_PER_MIN / 60.0, end_time_s, step_s=STEP_S, **kw)
     total = time.perf_counter() - t0
@@ -295,12 +300,14 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
     chain_n = QUICK_CHAIN_N if quick else CHAIN_N
     cms_modes = QUICK_CMS_MODES if quick else CMS_MODES
     end_time_s = 0.1 if quick else 1.0
+    mesh = dict(QUICK_MESH) if quick else {}
     quiet = contextlib.redirect_stdout(sys.stderr)  # Exudyn's FE helpers print progress on stdout
     with quiet:
         say("3D FE reference: free-free, installed, in contact")
         t0 = time.perf_counter()
-        ref_tabs = {f"{r}_{c}": fe3d_unit_modes(p, c, r, n_modes=8) for r in ROLLERS for c in ("free", "installed")}
-        ref_tabs["contact"] = fe3d_unit_modes(p, "contact", n_modes=16)
+        ref_tabs = {f"{r}_{c}": fe3d_unit_modes(p, c, r, n_modes=8, roller_options=mesh or None)
+                    for r in ROLLERS for c in ("free", "installed")}
+        ref_tabs["contact"] = fe3d_unit_modes(p, "contact", n_modes=16, roller_options=mesh or None)
         ref = _frequencies(ref_tabs)
         reference = {"frequencies_hz": ref, "wall_time_s": time.perf_counter() - t0,
                      "n_dof": {k: int(t.info["n_dof"]) for k, t in ref_tabs.items()}}
@@ -310,10 +317,10 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
             for size in sizes:
                 variant = f"DMBS N = {size}" if kind == "dmbs" else f"CMS {size} modes"
                 say(f"{variant}: modes")
-                tabs, lin_s = _tables(p, kind, size)
+                tabs, lin_s = _tables(p, kind, size, mesh)
                 freq = _frequencies(tabs)
                 say(f"{variant}: {end_time_s:g} s transient at {SPEED_M_PER_MIN:g} m/min")
-                tr = _transient(p, kind, size, end_time_s)
+                tr = _transient(p, kind, size, end_time_s, mesh)
                 transients[variant] = tr
                 row: dict[str, Any] = {"variant": variant, "kind": kind, "size": int(size),
                                        "n_dof_contact": int(tabs["contact"].info["n_dof"])}
@@ -356,7 +363,7 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
         for variant in compared:
             row = next(r for r in rows if r["variant"] == variant)
             say(f"{variant}: bouncing case a1 = {BOUNCE_A1_N_PER_M2:g} N/m^2")
-            bounce[variant] = _transient(bouncing, row["kind"], row["size"], end_time_s)
+            bounce[variant] = _transient(bouncing, row["kind"], row["size"], end_time_s, mesh)
     _plot_prints(bounce, out, "prints_bouncing")
     verdict["bouncing"] = {v: {k: t[k] for k in ("loss_share", "margin_min", "stripes", "widest_stripe_m",
                                                  "image_area_lost_share", "total_s")} for v, t in bounce.items()}
@@ -369,7 +376,7 @@ def run(out_dir: str | Path, quick: bool = False, progress: Callable[[str], None
             f"({tb['stripes']} stripes, widest {1e3 * tb['widest_stripe_m']:.1f} mm, "
             f"{100 * tb['image_area_lost_share']:.2f} %).")
     atomic_write_text(out / "dmbs_vs_cms.json", json.dumps(
-        {"quick": quick, "step_s": STEP_S, "speed_m_per_min": SPEED_M_PER_MIN, "accuracy_pct": ACCURACY_PCT,
+        {"quick": quick, "mesh": mesh or "default", "step_s": STEP_S, "speed_m_per_min": SPEED_M_PER_MIN, "accuracy_pct": ACCURACY_PCT,
          "target_ratio": TARGET_RATIO, "reference": reference, "rows": rows, "verdict": verdict}, indent=2, default=float))
     return DmbsVsCmsStudy(out, rows, reference, verdict,
                           {"table": "dmbs_vs_cms.csv", "reference": "reference.csv", "figure": "error_vs_cost.png",

@@ -1,4 +1,4 @@
-"""The DMBS-vs-CMS study: the equal-accuracy rule (fast) and the quick run (slow)."""
+"""The DMBS-vs-CMS study: the equal-accuracy rule and the quick run (coarse mesh, as in CI)."""
 
 import json
 
@@ -27,9 +27,8 @@ def quick(tmp_path_factory):
     return out, study.run(out, quick=True)
 
 
-@pytest.mark.slow
 def test_files_rows_and_verdict(quick):
-    """About 70 s: 3D FE references of the default meshes, 6 variants, 0.1 s transients."""
+    """Quick mode (every study runs in CI): coarse-mesh CMS and 3D FE, 6 variants, 0.1 s transients."""
     out, res = quick
     for name in ("dmbs_vs_cms.csv", "reference.csv", "error_vs_cost.png", "prints_side_by_side.png", "prints_bouncing.png"):
         assert (out / name).exists(), name
@@ -47,7 +46,6 @@ def test_files_rows_and_verdict(quick):
                                                              "prints_side_by_side.png", "prints_bouncing.png"]
 
 
-@pytest.mark.slow
 def test_both_kinds_converge_to_the_3d_fe_installed_and_in_contact(quick):
     _, res = quick
     rows = {(r["kind"], r["size"]): r for r in res.rows}
