@@ -196,13 +196,15 @@ def build_colour_unit(
         from flexmbs.models.bearings import GRAVITY_M_PER_S2, bearing_stiffness_matrices
 
         factor = float(unit["bearing_stiffening_factor"])
+        load_law = float(unit["bearing_load_exponent"]) > 0.0
         for r, chain in chains.items():
             for y in chain.bearing_y_m:
-                k6, _ = bearing_stiffness_matrices(
-                    float(unit[f"{r}_bearing_stiffness_x_n_per_m"]), float(unit[f"{r}_bearing_stiffness_z_n_per_m"]),
-                    float(unit[f"{r}_bearing_tilt_stiffness_n_m_per_rad"]), 0.0, 0.0, 0.0, stiffening_factor=factor)
-                bearing_records.append({"roller": r, "y_m": float(y), "k6": k6,
-                                        "weight_n": float(chain.mass_kg) * GRAVITY_M_PER_S2 / len(chain.bearing_y_m)})
+                if load_law:  # the data the load-dependent preload needs (models/bearings.py)
+                    k6, _ = bearing_stiffness_matrices(
+                        float(unit[f"{r}_bearing_stiffness_x_n_per_m"]), float(unit[f"{r}_bearing_stiffness_z_n_per_m"]),
+                        float(unit[f"{r}_bearing_tilt_stiffness_n_m_per_rad"]), 0.0, 0.0, 0.0, stiffening_factor=factor)
+                    bearing_records.append({"roller": r, "y_m": float(y), "k6": k6,
+                                            "weight_n": float(chain.mass_kg) * GRAVITY_M_PER_S2 / len(chain.bearing_y_m)})
                 bearings.append(add_bearing(
                     mbs, chain, y,
                     stiffness_x_n_per_m=float(unit[f"{r}_bearing_stiffness_x_n_per_m"]),
@@ -213,7 +215,8 @@ def build_colour_unit(
                     tilt_damping_n_m_s_per_rad=float(unit[f"{r}_bearing_tilt_damping_n_m_s_per_rad"]),
                     stiffening_factor=factor,
                 ))
-                bearing_records[-1]["object"] = bearings[-1]
+                if load_law:
+                    bearing_records[-1]["object"] = bearings[-1]
 
     handles: dict[str, Any] = {"rollers": chains, "bearings": bearings, "bearing_records": bearing_records,
                                "bearing_load_exponent": float(unit["bearing_load_exponent"]), "ground": ground,
