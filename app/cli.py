@@ -360,7 +360,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
-# --- identification (issue 5): synth and identify ------------------------------------------------
+# --- identification: synth and identify ---------------------------------------------------------
 
 
 def _cmd_synth(args: argparse.Namespace) -> int:

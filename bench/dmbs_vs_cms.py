@@ -76,12 +76,12 @@ def main() -> None:
               flush=True)
     d, c, m = rows["DMBS N = 8"], rows["CMS 6 modes, axis nodes"], rows["CMS 6 modes, section nodes"]
     print(f"\nequal accuracy (2 %), {a.sim_time:g} s transient: CMS / DMBS = {c['total_s'] / d['total_s']:.1f}x total, "
-          f"{c['integration_s'] / d['integration_s']:.1f}x integration (issue 4 goal: >= 20x)")
+          f"{c['integration_s'] / d['integration_s']:.1f}x integration (goal: >= 20x)")
     per_s = lambda r: r["integration_s"] / r["sim_s"]  # noqa: E731
     print(f"section-node interface: {per_s(m) / per_s(c):.0f}x the axis-node CMS and {per_s(m) / per_s(d):.0f}x DMBS "
           f"per simulated second (integration); a {a.sim_time:g} s transient would take about "
           f"{per_s(m) * a.sim_time + m['setup_s']:.0f} s")
-    print(f"CMS (axis nodes) {a.sim_time:g} s colour-unit transient: {c['total_s']:.2f} s wall (issue 4 target: <= 10 s)")
+    print(f"CMS (axis nodes) {a.sim_time:g} s colour-unit transient: {c['total_s']:.2f} s wall (target: <= 10 s)")
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ bending modes and both symmetric in-contact x modes). The cheapest variant of
 each kind that reaches it *and stays there for every finer variant*
 (:func:`converged_variant`; the chain at N = 2 is within it by a cancellation
 of errors, N = 4 is not) is compared; the seed claims DMBS is cheaper than
-FE-MBS coupling by CMS, and issue 4 asks for at least :data:`TARGET_RATIO` x.
+FE-MBS coupling by CMS, and the goal set for it is at least :data:`TARGET_RATIO` x.
 Free-free errors are tabulated too but are not part of the criterion: the beam
 idealisation behind the chain misses the local flexibility of the
 journal/plug/tube transitions that the 3D mesh has (the chain converges to the
@@ -61,9 +61,9 @@ __all__ = ["run", "TITLE", "DmbsVsCmsStudy", "ACCURACY_PCT", "TARGET_RATIO", "CH
            "converged_variant"]
 
 ACCURACY_PCT = 2.0
-"""Equal accuracy: every compared operating mode within 2 % of the 3D FE reference (issue 4, item 7)."""
+"""Equal accuracy: every compared operating mode within 2 % of the 3D FE reference."""
 TARGET_RATIO = 20.0
-"""Issue 4's goal for the seed's claim: DMBS at least 20x faster than CMS at equal accuracy."""
+"""The goal set for the seed's claim: DMBS at least 20x faster than CMS at equal accuracy."""
 CHAIN_N = (2, 4, 8, 16, 32)
 CMS_MODES = (6, 8, 16)
 QUICK_CHAIN_N = (2, 4, 8, 16)
@@ -210,7 +210,7 @@ def _verdict(rows: list[dict[str, Any]], end_time_s: float) -> dict[str, Any]:
         f"{c['transient_total_s']:.2f} s with CMS ({c['transient_integration_s']:.2f} s integration, "
         f"{c['transient_setup_s']:.2f} s model build from the cache and preload): DMBS is {out['ratio_total']:.1f}x "
         f"faster in total and {out['ratio_integration']:.1f}x in the integration. The seed's claim that DMBS is cheaper "
-        f"holds; issue 4's {TARGET_RATIO:g}x goal {'holds' if out['claim_holds'] else 'does NOT hold'}, because the CMS "
+        f"holds; the {TARGET_RATIO:g}x goal {'holds' if out['claim_holds'] else 'does NOT hold'}, because the CMS "
         "interface runs on one virtual axis node per marker (bench/dmbs_vs_cms.py measures the same CMS with markers "
         "on the meshed section nodes, which is what makes FE-MBS coupling expensive). Both predict the same print: "
         f"contact lost {100 * d['contact_loss_share']:.2f} % vs {100 * c['contact_loss_share']:.2f} % of the time, "

@@ -42,7 +42,7 @@ __all__ = ["run", "RollerModesResult", "TITLE", "SEED_PRESS_FREE_FREE_HZ", "obse
 SEED_PRESS_FREE_FREE_HZ = (173.0, 433.0)
 """Seed 000: press cylinder, free-free (soft suspension), 1st / 2nd bending, measured by impact hammer."""
 SEED_TOLERANCE = 0.02
-"""The issue's acceptance band for the default chain against the seed's free-free frequencies."""
+"""The acceptance band for the default chain against the seed's free-free frequencies."""
 
 N_FULL = (1, 2, 4, 8, 16, 32, 64)
 N_QUICK = (2, 4, 8, 16, 32)

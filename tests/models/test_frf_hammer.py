@@ -1,9 +1,9 @@
-"""FRF of the installed press cylinder: linear (M, K, D) against a simulated hammer test (issue item 7/11).
+"""FRF of the installed press cylinder: linear (M, K, D) against a simulated hammer test.
 
 The reference press cylinder (roller_press_cylinder, N = 4 body segments plus a
 journal body at each end) on its two bearings (colour_unit: 3e7 N/m per end in
 x and z, tilt 1e5 N*m/rad, light damping; chain damping D = beta K). Acceptance
-(issue item 7): peak frequencies within 0.5 %, peak magnitudes within 5 %, at
+(acceptance): peak frequencies within 0.5 %, peak magnitudes within 5 %, at
 the drive point and one transfer point.
 
 Why the hammer test agrees: the response has decayed by the end of the 1 s

@@ -1,4 +1,4 @@
-"""The arm study in quick mode: every artefact the issue asks for, with real numbers."""
+"""The arm study in quick mode: every artefact the study promises, with real numbers."""
 
 import csv
 import json

@@ -118,7 +118,7 @@ def test_modes_json_and_print_outputs(tmp_path):
     assert proc.returncode == 0, proc.stderr
     s = json.loads(proc.stdout)
     f = s["free"]["press"]
-    # Done-when of the colour-unit issue: default N within 2 % of the seed's 173 / 433 Hz, Timoshenko beside.
+    # Acceptance: default N within 2 % of the seed's 173 / 433 Hz, Timoshenko beside.
     assert f["chain_hz"][0] == pytest.approx(173.0, rel=0.02) and f["chain_hz"][1] == pytest.approx(433.0, rel=0.02)
     assert f["timoshenko_hz"][0] == pytest.approx(173.0, rel=0.005)
     out = tmp_path / "p"
@@ -131,7 +131,7 @@ def test_modes_json_and_print_outputs(tmp_path):
 
 @pytest.mark.slow
 def test_modes_modal_installed_within_1pct_of_3d_fe():
-    """Done-when of the CMS issue: installed frequencies of the modal rollers within 1 % of the 3D FE."""
+    """Acceptance: installed frequencies of the modal rollers within 1 % of the 3D FE."""
     import json
 
     proc = _run("modes", "--roller", "modal", "--json", timeout=600)
