@@ -318,16 +318,31 @@ def _cmd_print(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     """``flexmbs sweep STUDY --grid KEY=START:STOP:N ... --out DIR``: resumable, one file per case."""
-    from flexmbs.app.sweep import (SweepDefinition, SweepError, SweepInterrupted, parse_grid_spec, run_sweep,
-                                   sweep_function_name)
+    from flexmbs.app.sweep import (SweepDefinition, SweepError, SweepInterrupted, parse_grid_spec, parse_range_spec,
+                                   run_sweep, sweep_function_name)
     from flexmbs.models.parameters import parse_overrides
 
     try:
         function = sweep_function_name(args.study)
-        if not args.grid:
-            raise SweepError("--grid: give at least one KEY=START:STOP:N (or KEY=V1,V2,...)")
+        if args.lhs is not None and args.grid:
+            raise SweepError("--grid and --lhs: give either a grid or a Latin hypercube (--lhs N with --range)")
+        if args.lhs is None and args.range:
+            raise SweepError("--range belongs to --lhs N (a Latin hypercube); a grid takes --grid")
+        if args.lhs is None and not args.grid:
+            raise SweepError("--grid: give at least one KEY=START:STOP:N (or KEY=V1,V2,...), or --lhs N with --range")
+        if args.lhs is not None and (args.lhs < 1 or not args.range):
+            raise SweepError(f"--lhs {args.lhs}: needs N >= 1 and at least one --range KEY=LOWER:UPPER[:log]")
+        bounds: dict[str, tuple[float, float]] = {}
+        log_keys: list[str] = []
+        for spec in args.range or []:
+            key, rng, log = parse_range_spec(spec)
+            if key in bounds:
+                raise SweepError(f"--range {key}: given twice")
+            bounds[key] = rng
+            if log:
+                log_keys.append(key)
         axes: dict[str, list[float]] = {}
-        for spec in args.grid:
+        for spec in args.grid or []:
             key, values = parse_grid_spec(spec)
             if key in axes:
                 raise SweepError(f"--grid {key}: given twice")
@@ -343,7 +358,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if args.scheduler and args.workers:
             raise SweepError("--workers does not apply to --scheduler (the scheduler's workers are used)")
         executor = args.scheduler or ("dask-local" if args.local_cluster else "process")
-        definition = SweepDefinition.grid(function, axes, fixed, name=args.study)
+        if args.lhs is not None:
+            definition = SweepDefinition.latin_hypercube(function, bounds, args.lhs, seed=args.seed, log=log_keys,
+                                                         fixed=fixed, name=args.study)
+        else:
+            definition = SweepDefinition.grid(function, axes, fixed, name=args.study)
         res = run_sweep(definition, Path(args.out), executor=executor, workers=args.workers,
                         retry_failed=args.retry_failed)
     except SweepError as err:
@@ -632,6 +651,10 @@ def build_parser() -> argparse.ArgumentParser:
     pw.add_argument("study", help="bounce, contact_modes, arm_f1, arm_rms, or module:function")
     pw.add_argument("--grid", action="append", metavar="KEY=START:STOP:N",
                     help="a grid axis (repeatable): START:STOP:N, START:STOP:N:log or V1,V2,...")
+    pw.add_argument("--lhs", type=int, metavar="N", help="N cases of a seeded Latin hypercube over the --range bounds")
+    pw.add_argument("--range", action="append", metavar="KEY=LOWER:UPPER[:log]",
+                    help="a Latin-hypercube dimension (with --lhs; repeatable)")
+    pw.add_argument("--seed", type=int, default=0, help="seed of the Latin hypercube (default 0)")
     pw.add_argument("--set", action="append", metavar="KEY=VALUE", help="a fixed argument of every case (repeatable)")
     where = pw.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask scheduler, tcp://HOST:PORT")

@@ -63,6 +63,7 @@ __all__ = [
     "SweepInterrupted",
     "run_sweep",
     "parse_grid_spec",
+    "parse_range_spec",
     "resolve_function",
     "check_case_params",
     "pin_blas_threads",
@@ -250,6 +251,30 @@ class SweepDefinition:
 
     def __len__(self) -> int:
         return len(self.cases)
+
+
+def parse_range_spec(text: str) -> tuple[str, tuple[float, float], bool]:
+    """``KEY=LOWER:UPPER`` or ``KEY=LOWER:UPPER:log`` (a Latin-hypercube range): ``(key, (lo, hi), log)``.
+
+    Raises
+    ------
+    SweepError
+        One line naming the spec.
+    """
+    key, sep, spec = text.partition("=")
+    key, parts = key.strip(), spec.strip().split(":")
+    if not sep or not key or len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] not in ("lin", "log")):
+        raise SweepError(f"--range '{text}': expected KEY=LOWER:UPPER or KEY=LOWER:UPPER:log")
+    try:
+        lo, hi = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise SweepError(f"--range '{text}': LOWER and UPPER must be numbers") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise SweepError(f"--range '{text}': need finite LOWER < UPPER")
+    log = len(parts) == 3 and parts[2] == "log"
+    if log and lo <= 0:
+        raise SweepError(f"--range '{text}': log spacing needs LOWER > 0")
+    return key, (lo, hi), log
 
 
 def parse_grid_spec(text: str) -> tuple[str, list[float]]:

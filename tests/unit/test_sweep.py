@@ -1,6 +1,7 @@
 """The sweep runner: definitions, process pool vs Dask, resume after a dead worker, failures, refusals, CLI."""
 
 import csv
+import math
 import json
 import os
 import signal
@@ -219,3 +220,39 @@ def test_cli_sweep_killed_mid_way_resumes_without_recomputing(tmp_path, capsys):
     for i, key in enumerate(f"{float(i):g}" for i in range(8)):
         if f"{i:04d}" in {f.split("-")[0] for f in finished}:
             assert evals[key] == first[key] == 1, key
+
+
+def test_cli_latin_hypercube_is_seeded_inside_its_bounds_and_resumes(tmp_path, capsys):
+    out = tmp_path / "lhs"
+    args = ["sweep", QUAD, "--lhs", "8", "--range", "x=1:3", "--range", "y=0.1:10:log", "--seed", "3",
+            "--set", "fail_above=1000", "--workers", "1", "--out", str(out)]
+    assert main(args) == 0
+    assert "8 done, 0 failed; 8 computed now" in capsys.readouterr().out
+    with open(out / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    x = sorted(float(r["x"]) for r in rows)
+    y = sorted(float(r["y"]) for r in rows)
+    assert len(rows) == 8 and 1 <= x[0] and x[-1] <= 3 and 0.1 <= y[0] and y[-1] <= 10
+    # Latin hypercube: one sample in each of the 8 equal strata of x, and of log10(y)
+    assert sorted(int((v - 1) / 2 * 8) for v in x) == list(range(8))
+    assert sorted(int((math.log10(v) + 1) / 2 * 8) for v in y) == list(range(8))
+    assert main(args) == 0 and "0 computed now, 8 from an earlier run" in capsys.readouterr().out
+    other = tmp_path / "lhs_seed4"
+    assert main(["sweep", QUAD, "--lhs", "8", "--range", "x=1:3", "--range", "y=0.1:10:log", "--seed", "4",
+                 "--set", "fail_above=1000", "--workers", "1", "--out", str(other)]) == 0
+    capsys.readouterr()
+    with open(other / "results.csv", newline="") as fh:
+        assert sorted(float(r["x"]) for r in csv.DictReader(fh)) != x  # another seed, other cases
+    bad = [
+        (["sweep", QUAD, "--lhs", "4", "--out", str(tmp_path / "b")], "at least one --range"),
+        (["sweep", QUAD, "--lhs", "4", "--range", "x=3:1", "--out", str(tmp_path / "b")], "LOWER < UPPER"),
+        (["sweep", QUAD, "--lhs", "4", "--range", "x=0:1:log", "--out", str(tmp_path / "b")], "log spacing"),
+        (["sweep", QUAD, "--lhs", "4", "--range", "x=1:2", "--grid", "y=0,1", "--out", str(tmp_path / "b")],
+         "either a grid or a Latin hypercube"),
+        (["sweep", QUAD, "--range", "x=1:2", "--grid", "y=0,1", "--out", str(tmp_path / "b")], "--range belongs to --lhs"),
+    ]
+    for argv, msg in bad:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and msg in err[0], (argv, err)
+    assert not (tmp_path / "b").exists()
