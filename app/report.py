@@ -100,17 +100,17 @@ def write_report(out_dir: str | Path, sections: list[ReportSection], title: str 
     return index
 
 
-def csv_text(rows: list[dict], digits: int = 4) -> str:
+def csv_text(rows: list[dict], digits: int = 4, none: str = "n/a") -> str:
     """CSV of a list of row dicts (header = union of keys in order); floats with ``digits`` significant digits,
-    None and non-finite numbers as ``n/a``, lists joined with ``; ``."""
+    None and non-finite numbers as ``none`` (default ``n/a``), lists joined with ``; ``."""
     import io
     import math
 
     def fmt(v):
         if v is None:
-            return "n/a"
+            return none
         if isinstance(v, float):
-            return f"{v:.{digits}g}" if math.isfinite(v) else "n/a"
+            return f"{v:.{digits}g}" if math.isfinite(v) else none
         if isinstance(v, (list, tuple)):
             return "; ".join(fmt(x) for x in v)
         return v

@@ -19,8 +19,6 @@ Run ``python studies/bounce_map.py --out DIR [--quick] [--parameter KEY]`` or
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import sys
 from dataclasses import dataclass, field
@@ -31,7 +29,7 @@ import numpy as np
 
 from flexmbs.app import plots
 from flexmbs.app.progress import silent
-from flexmbs.app.report import ReportItem
+from flexmbs.app.report import ReportItem, csv_text
 from flexmbs.app.simulate import atomic_write_text, provenance_base
 from flexmbs.app.sweep import SweepDefinition, run_sweep, sweep_executor
 from flexmbs.models.colour_unit import load_colour_unit_params
@@ -83,13 +81,7 @@ class BounceMap:
 
 
 def _csv(rows: list[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    if rows:
-        w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    return buf.getvalue()
+    return csv_text(rows, digits=6, none="")
 
 
 def _edges(v: np.ndarray, log: bool) -> np.ndarray:

@@ -26,8 +26,6 @@ Run ``flexmbs study identification --out DIR [--quick]``.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import time
 from dataclasses import dataclass, field
@@ -41,7 +39,7 @@ from flexmbs.app.identify import (HYPOTHESES, STEPS, ProcedureResult, identify_a
                                   step_problem, with_values, write_procedure)
 from flexmbs.app.measurements import Layout, MeasurementSet, band
 from flexmbs.app.progress import silent
-from flexmbs.app.report import ReportItem
+from flexmbs.app.report import ReportItem, csv_text
 from flexmbs.app.simulate import atomic_write_text, provenance_base
 from flexmbs.app.virtual_experiment import (ALL_TRUTH, DEFAULT_INFEEDS_M, DEFAULT_TRUTH, INFEED_TRUTH, NoiseModel,
                                             infeed_name, synthesize, synthesize_all, write_virtual_experiment)
@@ -99,16 +97,7 @@ class IdentificationStudy:
 
 
 def _csv(rows: list[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    if rows:
-        keys: dict[str, None] = {}
-        for r in rows:
-            keys.update(dict.fromkeys(r))
-        w = csv.DictWriter(buf, fieldnames=list(keys))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else ("" if v is None else v)) for k, v in r.items()})
-    return buf.getvalue()
+    return csv_text(rows, digits=6, none="")
 
 
 def _measurements(ve: dict[str, MeasurementSet], infeeds: Sequence[float]) -> dict[str, Any]:
