@@ -71,6 +71,7 @@ from flexmbs.models.base import ModelError
 
 __all__ = [
     "CODE_VERSION",
+    "cache_versions",
     "BarSpec",
     "LinkFE",
     "bar_spec_from_geometry",
@@ -256,7 +257,8 @@ def cache_dir() -> Path:
     return Path(os.environ.get("FLEXMBS_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "flexmbs")))
 
 
-def _versions() -> dict[str, str]:
+def cache_versions(code_version: str = CODE_VERSION) -> dict[str, str]:
+    """Exudyn and netgen versions and a code version: part of every FE cache key (a new release rebuilds)."""
     import exudyn
 
     try:
@@ -265,11 +267,11 @@ def _versions() -> dict[str, str]:
         ng = getattr(netgen, "__version__", "unknown")
     except ImportError:  # pragma: no cover - ngsolve is a dependency
         ng = "missing"
-    return {"exudyn": exudyn.__version__, "netgen": str(ng), "code": CODE_VERSION}
+    return {"exudyn": exudyn.__version__, "netgen": str(ng), "code": code_version}
 
 
 def _cache_key(spec: BarSpec, interface: str, keep: str, n_modes: int) -> str:
-    payload = {"spec": spec.to_dict(), "interface": interface, "keep": keep, "n_modes": int(n_modes), "versions": _versions()}
+    payload = {"spec": spec.to_dict(), "interface": interface, "keep": keep, "n_modes": int(n_modes), "versions": cache_versions()}
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 

@@ -218,10 +218,11 @@ def rigid_point_jacobian(mbs: Any, node: int, r_body_m: np.ndarray) -> tuple[np.
                                       configuration=exu.ConfigurationType.Initial))
     rot = np.asarray(RotXYZ2RotationMatrix(q0[3:6]))
     g = np.asarray(RotXYZ2G(q0[3:6]))
-    return rot, np.hstack([np.eye(3), -_skew(rot @ np.asarray(r_body_m, dtype=float)) @ g])
+    return rot, np.hstack([np.eye(3), -skew(rot @ np.asarray(r_body_m, dtype=float)) @ g])
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
+def skew(v: np.ndarray) -> np.ndarray:
+    """The cross-product matrix: ``skew(v) @ w == v x w``."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
@@ -686,7 +687,7 @@ def roller_chain_modes(params: ParameterSet, n_segments: int = 4, n: int = 2, pl
             v = np.zeros(n_total)
             start = int(mbs.GetNodeODE2Index(chain.nodes[b]))
             r = np.asarray(local)
-            jac = np.hstack([np.eye(3), -_skew(r)])
+            jac = np.hstack([np.eye(3), -skew(r)])
             v[start:start + 6] = jac[_DIRECTIONS[direction]]
             ends[b, e, :] = v @ full
     for j in range(n):

@@ -93,8 +93,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from flexmbs.models.base import ModelError
-from flexmbs.models.fe import cache_dir, read_npz_cache, write_npz_cache
+from flexmbs.models.fe import cache_dir, cache_versions, read_npz_cache, write_npz_cache
 from flexmbs.models.parameters import ParameterSet
+from flexmbs.models.roller_chain import skew
 from flexmbs.models.roller_geometry import GEOMETRY_KEYS, RollerGeometry
 
 __all__ = [
@@ -138,20 +139,8 @@ _Y_TOL_M = 1e-9
 _N_BODY_STATIONS = 9
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def _versions() -> dict[str, str]:
-    import exudyn
-
-    try:
-        import netgen
-
-        ng = getattr(netgen, "__version__", "unknown")
-    except ImportError:  # pragma: no cover - ngsolve is a dependency
-        ng = "missing"
-    return {"exudyn": exudyn.__version__, "netgen": str(ng), "code": CODE_VERSION}
+    return cache_versions(CODE_VERSION)
 
 
 def _sha(payload: dict[str, Any]) -> str:
@@ -694,7 +683,7 @@ class RollerModal:
         arm = np.asarray(arm_m, dtype=float).reshape(3)
         key = (round(float(y_m), 9), *(round(float(v), 9) for v in arm))
         if key not in self._axis_nodes:
-            rows = self.modal_matrix_at(y_m) - _skew(arm) @ self.rotation_matrix_at(y_m)
+            rows = self.modal_matrix_at(y_m) - skew(arm) @ self.rotation_matrix_at(y_m)
             basis = np.asarray(mbs.GetObjectParameter(self.body, "modeBasis"))
             ref = np.asarray(mbs.GetObjectParameter(self.body, "referencePositions"), dtype=float)
             index = basis.shape[0] // 3
@@ -1051,7 +1040,7 @@ def _section_maps(mesh: RollerMesh, i: int) -> tuple[np.ndarray, np.ndarray]:
     r = np.zeros((3, 3 * m))
     for a in range(m):
         t[:, 3 * a:3 * a + 3] = w[a] * np.eye(3)
-        r[:, 3 * a:3 * a + 3] = w[a] * inertia_inv @ _skew(p[a])
+        r[:, 3 * a:3 * a + 3] = w[a] * inertia_inv @ skew(p[a])
     return t, r
 
 
@@ -1125,7 +1114,7 @@ def fe_reference_modes(mesh: RollerMesh, n: int = 12, bearing_stiffness: Sequenc
                 nodes, w = mesh.section_nodes[i], mesh.section_weights[i]
                 centre = w @ mesh.nodes[nodes]
                 for a, node in enumerate(nodes):
-                    jac = np.hstack([np.eye(3), -_skew(mesh.nodes[node] - centre)])  # u = u_c + theta x p
+                    jac = np.hstack([np.eye(3), -skew(mesh.nodes[node] - centre)])  # u = u_c + theta x p
                     for c in range(3):
                         for col in range(6):
                             if jac[c, col] != 0.0:

@@ -256,7 +256,7 @@ def test_exudyn_linearisation_is_the_chain_of_connector_stiffnesses(press):
             r = np.array([0.0, y - chain.body_mass[b].com_y_m, 0.0])
             s = int(mbs.GetNodeODE2Index(chain.nodes[b]))
             t[:3, s:s + 3] += sign * np.eye(3)
-            t[:3, s + 3:s + 6] += sign * -rc._skew(r)
+            t[:3, s + 3:s + 6] += sign * -rc.skew(r)
             t[3:, s + 3:s + 6] += sign * np.eye(3)
         k_ref += t.T @ kc @ t
     assert np.allclose(k_ex, k_ref, rtol=0, atol=1e-9 * np.abs(k_ref).max())
